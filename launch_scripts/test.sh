@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh clone: installs what it needs, then runs
+# formatting and lint checks, the Rust tests, and the Python oracle tests.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+./launch_scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy --all-targets -- -D warnings"
+cargo clippy --all-targets --release -- -D warnings
+echo "== cargo build --release"
+cargo build --release --bins
+echo "== cargo test --release"
+cargo test --release --all-targets
+echo "== python oracle tests (Pinocchio, check_urdf)"
+LEG_DH_BIN="$root/target/release/leg_dh" .venv/bin/python -m pytest -q tests/python

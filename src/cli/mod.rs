@@ -1,0 +1,3 @@
+//! The command-line front ends over the library (the binary only parses arguments).
+
+pub mod fk;

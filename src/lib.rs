@@ -1,0 +1,10 @@
+//! leg_dh: the 9-DOF (10-link) Denavit–Hartenberg model of the human leg of
+//! Strydom et al. (IEEE Access 2020), as specified in `SPEC.md`, for a ROS 2 stack.
+//!
+//! [`model`] is pure math; [`config`] reads the ROS 2 parameter file; [`urdf`] derives a
+//! URDF from the same DH table so other tools see exactly the chain the model computes.
+
+pub mod cli;
+pub mod config;
+pub mod model;
+pub mod urdf;

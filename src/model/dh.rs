@@ -1,0 +1,126 @@
+//! Standard Denavit–Hartenberg links, `A_i = Rz(θ)·Tz(d)·Tx(a)·Rx(α)` (SPEC, "Standard DH").
+//!
+//! Frames are `IsometryMatrix3` (rotation matrix + translation) rather than quaternion
+//! isometries: chaining ten DH links is then plain 3×3 arithmetic with no normalisation,
+//! which keeps forward kinematics allocation-free and a few tens of nanoseconds long.
+
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+/// Whether the joint variable of a link replaces θ (revolute) or d (prismatic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    Revolute,
+    Prismatic,
+}
+
+/// One row of a DH table. The field that the joint variable replaces (θ for a revolute
+/// link, d for a prismatic one) is ignored by [`DhLink::transform`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DhLink {
+    pub kind: JointKind,
+    pub theta: f64,
+    pub d: f64,
+    pub a: f64,
+    pub alpha: f64,
+    sin_alpha: f64,
+    cos_alpha: f64,
+}
+
+impl DhLink {
+    /// A link with its fixed parameters; sin α and cos α are cached because α never changes.
+    pub fn new(kind: JointKind, theta: f64, d: f64, a: f64, alpha: f64) -> Self {
+        let (sin_alpha, cos_alpha) = alpha.sin_cos();
+        Self {
+            kind,
+            theta,
+            d,
+            a,
+            alpha,
+            sin_alpha,
+            cos_alpha,
+        }
+    }
+
+    /// θ and d of this link for joint variable `q`.
+    #[inline]
+    pub fn theta_d(&self, q: f64) -> (f64, f64) {
+        match self.kind {
+            JointKind::Revolute => (q, self.d),
+            JointKind::Prismatic => (self.theta, q),
+        }
+    }
+
+    /// `A_i(q)`: the pose of frame i in frame i−1.
+    #[inline]
+    pub fn transform(&self, q: f64) -> IsometryMatrix3<f64> {
+        let (theta, d) = self.theta_d(q);
+        let (st, ct) = theta.sin_cos();
+        let (sa, ca) = (self.sin_alpha, self.cos_alpha);
+        let rotation = Matrix3::new(
+            ct,
+            -st * ca,
+            st * sa, //
+            st,
+            ct * ca,
+            -ct * sa, //
+            0.0,
+            sa,
+            ca,
+        );
+        IsometryMatrix3::from_parts(
+            Translation3::new(self.a * ct, self.a * st, d),
+            Rotation3::from_matrix_unchecked(rotation),
+        )
+    }
+}
+
+/// Rotation about x by `angle`; a helper for tests and for the URDF's fixed offsets.
+pub fn rot_x(angle: f64) -> Rotation3<f64> {
+    Rotation3::from_axis_angle(&Vector3::x_axis(), angle)
+}
+
+/// Rotation about z by `angle`.
+pub fn rot_z(angle: f64) -> Rotation3<f64> {
+    Rotation3::from_axis_angle(&Vector3::z_axis(), angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// The product Rz(θ)·Tz(d)·Tx(a)·Rx(α) built from separate nalgebra factors.
+    fn factored(theta: f64, d: f64, a: f64, alpha: f64) -> IsometryMatrix3<f64> {
+        IsometryMatrix3::from_parts(Translation3::identity(), rot_z(theta))
+            * IsometryMatrix3::from_parts(Translation3::new(0.0, 0.0, d), Rotation3::identity())
+            * IsometryMatrix3::from_parts(Translation3::new(a, 0.0, 0.0), Rotation3::identity())
+            * IsometryMatrix3::from_parts(Translation3::identity(), rot_x(alpha))
+    }
+
+    #[test]
+    fn closed_form_equals_product_of_elementary_transforms() {
+        let cases = [
+            (JointKind::Revolute, 0.3, 0.12, 0.05, FRAC_PI_2, 0.7),
+            (JointKind::Revolute, 0.0, 0.0, 0.2, -0.4, -2.1),
+            (JointKind::Prismatic, -FRAC_PI_2, 0.0, 0.03, 1.1, 0.015),
+        ];
+        for (kind, theta, d, a, alpha, q) in cases {
+            let link = DhLink::new(kind, theta, d, a, alpha);
+            let (t, dd) = link.theta_d(q);
+            let expected = factored(t, dd, a, alpha).to_homogeneous();
+            let got = link.transform(q).to_homogeneous();
+            assert!(
+                (expected - got).abs().max() < 1e-15,
+                "{kind:?}: {got} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn revolute_variable_replaces_theta_and_prismatic_replaces_d() {
+        let r = DhLink::new(JointKind::Revolute, 9.0, 0.5, 0.0, 0.0);
+        assert_eq!(r.theta_d(0.25), (0.25, 0.5));
+        let p = DhLink::new(JointKind::Prismatic, 0.75, 9.0, 0.0, 0.0);
+        assert_eq!(p.theta_d(0.25), (0.75, 0.25));
+    }
+}

@@ -1,0 +1,341 @@
+//! The leg as the SPEC's 10-link DH chain: one immutable [`Leg`] per patient, and
+//! forward kinematics into a reusable [`LegFrames`] so a 1 kHz caller allocates nothing.
+
+use std::f64::consts::FRAC_PI_2;
+
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::dh::{DhLink, JointKind};
+use super::joints::{DhVariables, JOINT_COUNT};
+
+/// Which leg. A left leg is the mirror image of a right one through the sagittal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    Right,
+    Left,
+}
+
+impl Side {
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Right => "right",
+            Side::Left => "left",
+        }
+    }
+}
+
+/// Frame indices of the points of interest (SPEC, "Points of interest").
+pub const KNEE_FRAME: usize = 4;
+pub const TIBIA_TOP_FRAME: usize = 9;
+pub const FOOT_FRAME: usize = 10;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LegError {
+    #[error("{name} must be a positive, finite length in metres, got {value}")]
+    InvalidLength { name: &'static str, value: f64 },
+}
+
+/// A patient's leg: side and CT segment lengths, and the DH table they define.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    side: Side,
+    femur_length: f64,
+    tibia_length: f64,
+    links: [DhLink; JOINT_COUNT],
+}
+
+/// The pose in W of every DH frame 0…10 (frame 0 is W itself).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegFrames {
+    pub frames: [IsometryMatrix3<f64>; JOINT_COUNT + 1],
+}
+
+impl Default for LegFrames {
+    fn default() -> Self {
+        Self {
+            frames: [IsometryMatrix3::identity(); JOINT_COUNT + 1],
+        }
+    }
+}
+
+impl LegFrames {
+    pub fn knee(&self) -> Vector3<f64> {
+        self.frames[KNEE_FRAME].translation.vector
+    }
+
+    pub fn tibia_top(&self) -> Vector3<f64> {
+        self.frames[TIBIA_TOP_FRAME].translation.vector
+    }
+
+    pub fn foot(&self) -> &IsometryMatrix3<f64> {
+        &self.frames[FOOT_FRAME]
+    }
+}
+
+/// `M·T·M` with `M = diag(−1, 1, 1, 1)`: the sagittal mirror that turns a right leg's
+/// frame into the left leg's, still a proper rotation.
+#[inline]
+pub fn mirror(t: &IsometryMatrix3<f64>) -> IsometryMatrix3<f64> {
+    let r = t.rotation.matrix();
+    let m = Matrix3::new(
+        r[(0, 0)],
+        -r[(0, 1)],
+        -r[(0, 2)],
+        -r[(1, 0)],
+        r[(1, 1)],
+        r[(1, 2)],
+        -r[(2, 0)],
+        r[(2, 1)],
+        r[(2, 2)],
+    );
+    let p = t.translation.vector;
+    IsometryMatrix3::from_parts(
+        Translation3::new(-p.x, p.y, p.z),
+        Rotation3::from_matrix_unchecked(m),
+    )
+}
+
+/// The pose of W (hip centre, x lateral-right, y anterior, z superior) in the REP 103
+/// pelvis frame (x anterior, y left, z up): `T_hip_W = Rz(−π/2)`, the same for both
+/// sides because W keeps its physical axes and the left leg is mirrored inside it.
+pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
+    IsometryMatrix3::from_parts(
+        Translation3::identity(),
+        Rotation3::from_axis_angle(&Vector3::z_axis(), -FRAC_PI_2),
+    )
+}
+
+impl Leg {
+    /// Builds the DH table of the SPEC for the given CT lengths (L4 femur, L10 tibia).
+    pub fn new(side: Side, femur_length: f64, tibia_length: f64) -> Result<Self, LegError> {
+        for (name, value) in [
+            ("femur_length", femur_length),
+            ("tibia_length", tibia_length),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(LegError::InvalidLength { name, value });
+            }
+        }
+        use JointKind::{Prismatic as P, Revolute as R};
+        let h = FRAC_PI_2;
+        let links = [
+            DhLink::new(P, h, 0.0, 0.0, h),              // 1 body align
+            DhLink::new(R, 0.0, 0.0, 0.0, h),            // 2 hip flexion
+            DhLink::new(R, 0.0, 0.0, 0.0, -h),           // 3 hip ab/adduction
+            DhLink::new(R, 0.0, femur_length, 0.0, -h),  // 4 hip rotation
+            DhLink::new(R, 0.0, 0.0, 0.0, -h),           // 5 knee flexion
+            DhLink::new(P, 0.0, 0.0, 0.0, 0.0),          // 6 knee sliding
+            DhLink::new(R, 0.0, 0.0, 0.0, h),            // 7 knee varus
+            DhLink::new(P, -h, 0.0, 0.0, h),             // 8 knee medial/lateral
+            DhLink::new(P, 0.0, 0.0, 0.0, 0.0),          // 9 knee gap
+            DhLink::new(R, 0.0, tibia_length, 0.0, 0.0), // 10 knee rotation
+        ];
+        Ok(Self {
+            side,
+            femur_length,
+            tibia_length,
+            links,
+        })
+    }
+
+    pub fn side(&self) -> Side {
+        self.side
+    }
+
+    pub fn femur_length(&self) -> f64 {
+        self.femur_length
+    }
+
+    pub fn tibia_length(&self) -> f64 {
+        self.tibia_length
+    }
+
+    /// The DH table, right-leg convention (the left leg mirrors its result).
+    pub fn links(&self) -> &[DhLink; JOINT_COUNT] {
+        &self.links
+    }
+
+    #[inline]
+    fn oriented(&self, t: IsometryMatrix3<f64>) -> IsometryMatrix3<f64> {
+        match self.side {
+            Side::Right => t,
+            Side::Left => mirror(&t),
+        }
+    }
+
+    /// Every frame 0…10 in W for DH variables `q`, written into `out`.
+    pub fn forward_kinematics(&self, q: &DhVariables, out: &mut LegFrames) {
+        let mut t = IsometryMatrix3::identity();
+        out.frames[0] = t;
+        for (i, link) in self.links.iter().enumerate() {
+            t *= link.transform(q.0[i]);
+            out.frames[i + 1] = self.oriented(t);
+        }
+    }
+
+    /// Convenience wrapper returning fresh frames (on the stack).
+    pub fn frames(&self, q: &DhVariables) -> LegFrames {
+        let mut out = LegFrames::default();
+        self.forward_kinematics(q, &mut out);
+        out
+    }
+
+    /// Pose of frame `n` (0…10) in W, multiplying only the links up to it.
+    pub fn frame(&self, q: &DhVariables, n: usize) -> IsometryMatrix3<f64> {
+        let mut t = IsometryMatrix3::identity();
+        for (i, link) in self.links.iter().enumerate().take(n.min(JOINT_COUNT)) {
+            t *= link.transform(q.0[i]);
+        }
+        self.oriented(t)
+    }
+
+    /// Pose of the foot (ankle centre, DH frame 10) in W.
+    pub fn foot_pose(&self, q: &DhVariables) -> IsometryMatrix3<f64> {
+        self.frame(q, FOOT_FRAME)
+    }
+
+    /// Knee (femoral condyle centre, origin of frame 4) in W; depends on q1–q4 only.
+    pub fn knee_position(&self, q: &DhVariables) -> Vector3<f64> {
+        self.frame(q, KNEE_FRAME).translation.vector
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dh::{rot_x, rot_z};
+    use crate::model::joints::{Anatomical, Joint};
+    use proptest::prelude::*;
+
+    const L4: f64 = 0.453;
+    const L10: f64 = 0.372;
+
+    fn right() -> Leg {
+        Leg::new(Side::Right, L4, L10).unwrap()
+    }
+
+    fn rot_y(angle: f64) -> Rotation3<f64> {
+        Rotation3::from_axis_angle(&Vector3::y_axis(), angle)
+    }
+
+    #[test]
+    fn straight_leg_hand_values() {
+        let f = right().frames(&DhVariables::STRAIGHT);
+        assert!((f.knee() - Vector3::new(0.0, 0.0, -L4)).norm() < 1e-15);
+        assert!((f.tibia_top() - Vector3::new(0.0, 0.0, -L4)).norm() < 1e-15);
+        assert!((f.foot().translation.vector - Vector3::new(0.0, 0.0, -(L4 + L10))).norm() < 1e-15);
+        let expected = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+        assert!((f.foot().rotation.matrix() - expected).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn left_straight_leg_is_the_same_and_foot_rotation_mirrors() {
+        let left = Leg::new(Side::Left, L4, L10).unwrap();
+        let f = left.frames(&DhVariables::STRAIGHT);
+        assert!((f.foot().translation.vector - Vector3::new(0.0, 0.0, -(L4 + L10))).norm() < 1e-15);
+        let expected = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+        assert!((f.foot().rotation.matrix() - expected).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn rejects_non_positive_or_non_finite_lengths() {
+        for (l4, l10, name) in [
+            (0.0, L10, "femur_length"),
+            (-0.4, L10, "femur_length"),
+            (f64::NAN, L10, "femur_length"),
+            (L4, 0.0, "tibia_length"),
+            (L4, f64::INFINITY, "tibia_length"),
+        ] {
+            let err = Leg::new(Side::Right, l4, l10).unwrap_err();
+            assert!(
+                matches!(err, LegError::InvalidLength { name: n, .. } if n == name),
+                "{err}"
+            );
+            assert!(err.to_string().contains(name));
+        }
+    }
+
+    /// SPEC closed forms, right leg, knee translations zero.
+    fn closed_form(q: &[f64; JOINT_COUNT]) -> (Vector3<f64>, Vector3<f64>) {
+        let theta = q[1] - FRAC_PI_2;
+        let psi = q[2] - FRAC_PI_2;
+        let gamma = FRAC_PI_2 - q[3];
+        let kappa = q[4] - FRAC_PI_2;
+        let beta = q[6];
+        let knee = Vector3::new(
+            -L4 * psi.sin(),
+            L4 * theta.sin() * psi.cos(),
+            q[0] - L4 * theta.cos() * psi.cos(),
+        );
+        let shank = Vector3::new(
+            -beta.sin(),
+            -kappa.sin() * beta.cos(),
+            -kappa.cos() * beta.cos(),
+        );
+        let foot = Vector3::new(0.0, 0.0, q[0])
+            + rot_x(theta)
+                * rot_y(psi)
+                * rot_z(gamma)
+                * (Vector3::new(0.0, 0.0, -L4) + L10 * shank);
+        (knee, foot)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #[test]
+        fn fk_matches_spec_closed_forms(
+            q1 in -0.05f64..0.05, q2 in -1.0f64..3.5, q3 in 0.5f64..2.5, q4 in 0.5f64..2.5,
+            q5 in 1.4f64..4.2, q7 in -0.3f64..0.3, q10 in -2.5f64..-0.5,
+        ) {
+            let q = [q1, q2, q3, q4, q5, 0.0, q7, 0.0, 0.0, q10];
+            let (knee, foot) = closed_form(&q);
+            let f = right().frames(&DhVariables(q));
+            prop_assert!((f.knee() - knee).norm() < 1e-12);
+            prop_assert!((f.foot().translation.vector - foot).norm() < 1e-12);
+            prop_assert!((right().knee_position(&DhVariables(q)) - knee).norm() < 1e-15);
+        }
+
+        #[test]
+        fn left_leg_is_the_mirror_of_the_right(
+            a in proptest::array::uniform10(-0.5f64..0.5)
+        ) {
+            let q = Anatomical(a).to_dh();
+            let r = right().frames(&q);
+            let l = Leg::new(Side::Left, L4, L10).unwrap().frames(&q);
+            for i in 0..=JOINT_COUNT {
+                let m = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+                let expect_r = m * r.frames[i].rotation.matrix() * m;
+                let expect_p = m * r.frames[i].translation.vector;
+                prop_assert!((l.frames[i].rotation.matrix() - expect_r).abs().max() < 1e-15);
+                prop_assert!((l.frames[i].translation.vector - expect_p).norm() < 1e-15);
+                prop_assert!((l.frames[i].rotation.matrix().determinant() - 1.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn foot_pose_and_frames_agree() {
+        let q = Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]).to_dh();
+        for side in [Side::Right, Side::Left] {
+            let leg = Leg::new(side, L4, L10).unwrap();
+            let f = leg.frames(&q);
+            let d = (leg.foot_pose(&q).to_homogeneous() - f.foot().to_homogeneous())
+                .abs()
+                .max();
+            assert!(d < 1e-15);
+        }
+    }
+
+    #[test]
+    fn knee_depends_on_hip_joints_only() {
+        let a = Anatomical([0.01, 0.4, 0.1, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let mut b = a;
+        for j in &Joint::ALL[4..] {
+            b.set(*j, 0.01);
+        }
+        let leg = right();
+        assert!((leg.knee_position(&a.to_dh()) - leg.knee_position(&b.to_dh())).norm() < 1e-15);
+    }
+}
