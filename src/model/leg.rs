@@ -157,6 +157,12 @@ impl Leg {
         &self.links
     }
 
+    /// (sin θ, cos θ, d) of every link: the trigonometry, independent of the product.
+    #[inline]
+    fn trig(&self, q: &DhVariables) -> [(f64, f64, f64); JOINT_COUNT] {
+        std::array::from_fn(|i| self.links[i].sin_cos_d(q.0[i]))
+    }
+
     #[inline]
     fn oriented(&self, t: IsometryMatrix3<f64>) -> IsometryMatrix3<f64> {
         match self.side {
@@ -169,8 +175,9 @@ impl Leg {
     pub fn forward_kinematics(&self, q: &DhVariables, out: &mut LegFrames) {
         let mut t = IsometryMatrix3::identity();
         out.frames[0] = t;
+        let trig = self.trig(q);
         for (i, link) in self.links.iter().enumerate() {
-            t *= link.transform(q.0[i]);
+            t = link.post_multiply_with(&t, trig[i]);
             out.frames[i + 1] = self.oriented(t);
         }
     }
@@ -184,9 +191,28 @@ impl Leg {
 
     /// Pose of frame `n` (0…10) in W, multiplying only the links up to it.
     pub fn frame(&self, q: &DhVariables, n: usize) -> IsometryMatrix3<f64> {
+        match n {
+            0 => IsometryMatrix3::identity(),
+            KNEE_FRAME => self.product::<KNEE_FRAME>(q),
+            FOOT_FRAME => self.product::<FOOT_FRAME>(q),
+            n => {
+                let mut t = IsometryMatrix3::identity();
+                for (i, link) in self.links.iter().enumerate().take(n.min(JOINT_COUNT)) {
+                    t = link.post_multiply(&t, q.0[i]);
+                }
+                self.oriented(t)
+            }
+        }
+    }
+
+    /// `A_1·…·A_N` with a compile-time length, so the loop unrolls: the trigonometry
+    /// first, then the product chain.
+    #[inline]
+    fn product<const N: usize>(&self, q: &DhVariables) -> IsometryMatrix3<f64> {
+        let trig: [(f64, f64, f64); N] = std::array::from_fn(|i| self.links[i].sin_cos_d(q.0[i]));
         let mut t = IsometryMatrix3::identity();
-        for (i, link) in self.links.iter().enumerate().take(n.min(JOINT_COUNT)) {
-            t *= link.transform(q.0[i]);
+        for (link, trig) in self.links.iter().zip(trig) {
+            t = link.post_multiply_with(&t, trig);
         }
         self.oriented(t)
     }
