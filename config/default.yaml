@@ -47,3 +47,34 @@ leg_dh:
       full: [body_align, hip_flexion, hip_adduction, hip_rotation, knee_flexion, knee_sliding, knee_varus, knee_medial, knee_gap, knee_rotation]
       # The paper's Discussion: knee arthroscopy uses links 1, 2, 3, 5, 7, 8 and 10.
       knee_arthroscopy: [body_align, hip_flexion, hip_adduction, knee_flexion, knee_varus, knee_medial, knee_rotation]
+    # Rigid-body calibration from CT: each point in its own rigid body's frame (m).
+    # These defaults put each body's frame on its segment at the straight leg.
+    calibration:
+      pelvis:
+        hip_center: [0.0, 0.0, 0.0]
+        model_frame_orientation: [0.0, 0.0, 0.0, 1.0]   # W's axes in the pelvis body's frame [qx, qy, qz, qw]
+      femur:
+        condyle_center: [0.0, 0.0, -0.453]
+        ml_axis: [1.0, 0.0, 0.0]                        # points lateral
+      tibia:
+        tibia_top: [0.0, 0.0, 0.0]
+        ankle_center: [0.0, 0.0, -0.372]
+        ml_axis: [1.0, 0.0, 0.0]                        # points lateral
+    # Uncertainty inputs (SPEC eqs 5-12); with the CT lengths above they give
+    # tau1 = 1.59 mm, tau2 = 22.92 mm, e_max = 3.51 mm.
+    uncertainty:
+      phi: 0.003490658503988659        # 0.2 deg: angular error of the mechanical axes, rad
+      k_c: 0.0003                     # CT point error, m
+      k_xz: 0.00056                   # knee x-z translation error, m
+      k_ts_max: 0.021                 # maximum tibial sliding, m
+    # Knee sliding (anterior tibial translation) as a monotone cubic of knee flexion:
+    # 0 mm at 0 deg, 14.5 mm at 86.6 deg, 21 mm at 120 deg; flat outside the knots.
+    coupling:
+      flexion_knots: [0.0, 1.5114551322270893, 2.0943951023931953]   # rad
+      sliding_knots: [0.0, 0.0145, 0.021]                           # m
+    # Tracked rigid bodies (geometry_msgs/msg/PoseStamped).
+    tracking:
+      pelvis_topic: /tracking/pelvis
+      femur_topic: /tracking/femur
+      tibia_topic: /tracking/tibia
+      pairing_tolerance: 0.002        # s: stamps of one sample's three bodies may differ by this much

@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use serde_yaml_ng::Value;
 
@@ -60,7 +61,55 @@ pub struct LegConfig {
     pub procedures: BTreeMap<String, Procedure>,
     /// The procedure used when a command names none.
     pub procedure: String,
+    pub calibration: Calibration,
+    pub uncertainty: UncertaintyInputs,
+    pub coupling: CouplingKnots,
+    pub tracking: TrackingConfig,
 }
+
+/// CT calibration of the three rigid bodies; every point in its own body's frame (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    pub hip_center: Vector3<f64>,
+    /// W's axes expressed in the pelvis body's frame.
+    pub model_frame_orientation: UnitQuaternion<f64>,
+    pub condyle_center: Vector3<f64>,
+    /// Femoral medio-lateral axis, pointing lateral (unit).
+    pub femur_ml_axis: Vector3<f64>,
+    pub tibia_top: Vector3<f64>,
+    pub ankle_center: Vector3<f64>,
+    /// Tibial medio-lateral axis, pointing lateral (unit).
+    pub tibia_ml_axis: Vector3<f64>,
+}
+
+/// Inputs of the paper's uncertainty bound (SPEC eqs 5–12), SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UncertaintyInputs {
+    pub phi: f64,
+    pub k_c: f64,
+    pub k_xz: f64,
+    pub k_ts_max: f64,
+}
+
+/// Knee sliding as a function of flexion: knots of a monotone cubic (rad → m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplingKnots {
+    pub flexion_knots: Vec<f64>,
+    pub sliding_knots: Vec<f64>,
+}
+
+/// Where the tracked rigid bodies arrive and how their stamps are paired.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackingConfig {
+    pub pelvis_topic: String,
+    pub femur_topic: String,
+    pub tibia_topic: String,
+    /// Largest stamp difference (s) between the three bodies of one sample.
+    pub pairing_tolerance: f64,
+}
+
+/// Quaternions further than this from unit norm are refused rather than normalised.
+pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
 
 // The file's shape: every key optional so a partial file merges onto the defaults;
 // unknown keys are refused so a typo never passes as "use the default".
@@ -71,6 +120,77 @@ struct RawParams {
     joint_limits: Option<BTreeMap<String, RawLimit>>,
     procedure: Option<String>,
     procedures: Option<BTreeMap<String, Vec<String>>>,
+    calibration: Option<RawCalibration>,
+    uncertainty: Option<RawUncertainty>,
+    coupling: Option<RawCoupling>,
+    tracking: Option<RawTracking>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCalibration {
+    pelvis: Option<RawPelvis>,
+    femur: Option<RawFemur>,
+    tibia: Option<RawTibia>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPelvis {
+    hip_center: Option<[f64; 3]>,
+    model_frame_orientation: Option<[f64; 4]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFemur {
+    condyle_center: Option<[f64; 3]>,
+    ml_axis: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTibia {
+    tibia_top: Option<[f64; 3]>,
+    ankle_center: Option<[f64; 3]>,
+    ml_axis: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawUncertainty {
+    phi: Option<f64>,
+    k_c: Option<f64>,
+    k_xz: Option<f64>,
+    k_ts_max: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCoupling {
+    flexion_knots: Option<Vec<f64>>,
+    sliding_knots: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTracking {
+    pelvis_topic: Option<String>,
+    femur_topic: Option<String>,
+    tibia_topic: Option<String>,
+    pairing_tolerance: Option<f64>,
+}
+
+fn set<T>(slot: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *slot = v;
+    }
+}
+
+fn set_vec(slot: &mut Vector3<f64>, value: Option<[f64; 3]>) {
+    if let Some(v) = value {
+        *slot = Vector3::from(v);
+    }
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -106,6 +226,56 @@ impl LegConfig {
             source,
         })?;
         Self::from_yaml_str(&text)
+    }
+
+    /// The whole configuration as a parameter file, in the shape of `config/default.yaml`
+    /// (what `simulate` writes next to a bag). Reading it back gives the same config.
+    pub fn to_params_yaml(&self) -> String {
+        let v3 = |v: &Vector3<f64>| vec![v.x, v.y, v.z];
+        let q = self.calibration.model_frame_orientation.quaternion();
+        let limits: BTreeMap<&str, serde_json::Value> = Joint::ALL
+            .iter()
+            .map(|j| {
+                let l = self.limits.get(*j);
+                (
+                    j.name(),
+                    serde_json::json!({"lower": l.lower, "upper": l.upper}),
+                )
+            })
+            .collect();
+        let procedures: BTreeMap<&str, Vec<&str>> = self
+            .procedures
+            .iter()
+            .map(|(name, p)| {
+                let free = Joint::ALL
+                    .iter()
+                    .filter(|j| p.is_free(**j))
+                    .map(|j| j.name())
+                    .collect();
+                (name.as_str(), free)
+            })
+            .collect();
+        let c = &self.calibration;
+        let params = serde_json::json!({
+            "patient": {"side": self.side.name(), "femur_length": self.femur_length, "tibia_length": self.tibia_length},
+            "joint_limits": limits,
+            "procedure": self.procedure,
+            "procedures": procedures,
+            "calibration": {
+                "pelvis": {"hip_center": v3(&c.hip_center), "model_frame_orientation": [q.i, q.j, q.k, q.w]},
+                "femur": {"condyle_center": v3(&c.condyle_center), "ml_axis": v3(&c.femur_ml_axis)},
+                "tibia": {"tibia_top": v3(&c.tibia_top), "ankle_center": v3(&c.ankle_center), "ml_axis": v3(&c.tibia_ml_axis)},
+            },
+            "uncertainty": {"phi": self.uncertainty.phi, "k_c": self.uncertainty.k_c, "k_xz": self.uncertainty.k_xz, "k_ts_max": self.uncertainty.k_ts_max},
+            "coupling": {"flexion_knots": self.coupling.flexion_knots, "sliding_knots": self.coupling.sliding_knots},
+            "tracking": {
+                "pelvis_topic": self.tracking.pelvis_topic, "femur_topic": self.tracking.femur_topic,
+                "tibia_topic": self.tracking.tibia_topic, "pairing_tolerance": self.tracking.pairing_tolerance,
+            },
+        });
+        let doc = serde_json::json!({ NODE_NAME: { "ros__parameters": params } });
+        // serde_json values always serialise to YAML; an empty string cannot happen.
+        serde_yaml_ng::to_string(&doc).unwrap_or_default()
     }
 
     /// The leg this configuration describes.
@@ -151,6 +321,31 @@ impl LegConfig {
                 ),
                 procedures: BTreeMap::new(),
                 procedure: String::new(),
+                calibration: Calibration {
+                    hip_center: Vector3::repeat(f64::NAN),
+                    model_frame_orientation: UnitQuaternion::identity(),
+                    condyle_center: Vector3::repeat(f64::NAN),
+                    femur_ml_axis: Vector3::repeat(f64::NAN),
+                    tibia_top: Vector3::repeat(f64::NAN),
+                    ankle_center: Vector3::repeat(f64::NAN),
+                    tibia_ml_axis: Vector3::repeat(f64::NAN),
+                },
+                uncertainty: UncertaintyInputs {
+                    phi: f64::NAN,
+                    k_c: f64::NAN,
+                    k_xz: f64::NAN,
+                    k_ts_max: f64::NAN,
+                },
+                coupling: CouplingKnots {
+                    flexion_knots: Vec::new(),
+                    sliding_knots: Vec::new(),
+                },
+                tracking: TrackingConfig {
+                    pelvis_topic: String::new(),
+                    femur_topic: String::new(),
+                    tibia_topic: String::new(),
+                    pairing_tolerance: f64::NAN,
+                },
             },
         };
         cfg.apply(raw)?;
@@ -199,6 +394,36 @@ impl LegConfig {
         if let Some(p) = raw.procedure {
             self.procedure = p;
         }
+        let c = raw.calibration.unwrap_or_default();
+        let cal = &mut self.calibration;
+        let pelvis = c.pelvis.unwrap_or_default();
+        set_vec(&mut cal.hip_center, pelvis.hip_center);
+        if let Some([x, y, z, w]) = pelvis.model_frame_orientation {
+            cal.model_frame_orientation = unit_quaternion(
+                "calibration.pelvis.model_frame_orientation",
+                Quaternion::new(w, x, y, z),
+            )?;
+        }
+        let femur = c.femur.unwrap_or_default();
+        set_vec(&mut cal.condyle_center, femur.condyle_center);
+        set_vec(&mut cal.femur_ml_axis, femur.ml_axis);
+        let tibia = c.tibia.unwrap_or_default();
+        set_vec(&mut cal.tibia_top, tibia.tibia_top);
+        set_vec(&mut cal.ankle_center, tibia.ankle_center);
+        set_vec(&mut cal.tibia_ml_axis, tibia.ml_axis);
+        let u = raw.uncertainty.unwrap_or_default();
+        set(&mut self.uncertainty.phi, u.phi);
+        set(&mut self.uncertainty.k_c, u.k_c);
+        set(&mut self.uncertainty.k_xz, u.k_xz);
+        set(&mut self.uncertainty.k_ts_max, u.k_ts_max);
+        let k = raw.coupling.unwrap_or_default();
+        set(&mut self.coupling.flexion_knots, k.flexion_knots);
+        set(&mut self.coupling.sliding_knots, k.sliding_knots);
+        let t = raw.tracking.unwrap_or_default();
+        set(&mut self.tracking.pelvis_topic, t.pelvis_topic);
+        set(&mut self.tracking.femur_topic, t.femur_topic);
+        set(&mut self.tracking.tibia_topic, t.tibia_topic);
+        set(&mut self.tracking.pairing_tolerance, t.pairing_tolerance);
         Ok(())
     }
 
@@ -240,8 +465,130 @@ impl LegConfig {
             }
         }
         self.procedure(None)?;
+        self.validate_measurement_inputs()
+    }
+
+    fn validate_measurement_inputs(&self) -> Result<(), ConfigError> {
+        let c = &self.calibration;
+        for (key, v) in [
+            ("calibration.pelvis.hip_center", c.hip_center),
+            ("calibration.femur.condyle_center", c.condyle_center),
+            ("calibration.femur.ml_axis", c.femur_ml_axis),
+            ("calibration.tibia.tibia_top", c.tibia_top),
+            ("calibration.tibia.ankle_center", c.ankle_center),
+            ("calibration.tibia.ml_axis", c.tibia_ml_axis),
+        ] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(ConfigError::invalid(
+                    key,
+                    format!("must be 3 finite numbers, got {:?}", v.as_slice()),
+                ));
+            }
+        }
+        for (key, v) in [
+            ("calibration.femur.ml_axis", c.femur_ml_axis),
+            ("calibration.tibia.ml_axis", c.tibia_ml_axis),
+        ] {
+            if v.norm() < 1e-9 {
+                return Err(ConfigError::invalid(
+                    key,
+                    "is a zero vector: it must point lateral",
+                ));
+            }
+        }
+        if (c.ankle_center - c.tibia_top).norm() < 1e-3 {
+            return Err(ConfigError::invalid(
+                "calibration.tibia.ankle_center",
+                "coincides with tibia_top: the tibial mechanical axis is undefined",
+            ));
+        }
+        let u = &self.uncertainty;
+        for (key, v) in [
+            ("uncertainty.phi", u.phi),
+            ("uncertainty.k_c", u.k_c),
+            ("uncertainty.k_xz", u.k_xz),
+            ("uncertainty.k_ts_max", u.k_ts_max),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::invalid(
+                    key,
+                    format!("must be a finite, non-negative number, got {v}"),
+                ));
+            }
+        }
+        let k = &self.coupling;
+        if k.flexion_knots.len() != k.sliding_knots.len() || k.flexion_knots.len() < 2 {
+            return Err(ConfigError::invalid(
+                "coupling",
+                format!(
+                    "flexion_knots and sliding_knots need the same length, at least 2 (got {} and {})",
+                    k.flexion_knots.len(),
+                    k.sliding_knots.len()
+                ),
+            ));
+        }
+        for (key, knots) in [
+            ("coupling.flexion_knots", &k.flexion_knots),
+            ("coupling.sliding_knots", &k.sliding_knots),
+        ] {
+            if let Some(v) = knots.iter().find(|v| !v.is_finite()) {
+                return Err(ConfigError::invalid(
+                    key,
+                    format!("must be finite numbers, got {v}"),
+                ));
+            }
+        }
+        if k.flexion_knots.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(ConfigError::invalid(
+                "coupling.flexion_knots",
+                "must be strictly increasing",
+            ));
+        }
+        let rising = k.sliding_knots.windows(2).all(|w| w[1] >= w[0]);
+        let falling = k.sliding_knots.windows(2).all(|w| w[1] <= w[0]);
+        if !(rising || falling) {
+            return Err(ConfigError::invalid(
+                "coupling.sliding_knots",
+                "must be monotone (the curve is a monotone cubic)",
+            ));
+        }
+        let t = &self.tracking;
+        for (key, topic) in [
+            ("tracking.pelvis_topic", &t.pelvis_topic),
+            ("tracking.femur_topic", &t.femur_topic),
+            ("tracking.tibia_topic", &t.tibia_topic),
+        ] {
+            if !topic.starts_with('/') || topic.len() < 2 || topic.contains(char::is_whitespace) {
+                return Err(ConfigError::invalid(
+                    key,
+                    format!("'{topic}' is not an absolute ROS topic name"),
+                ));
+            }
+        }
+        if !(t.pairing_tolerance.is_finite() && t.pairing_tolerance >= 0.0) {
+            return Err(ConfigError::invalid(
+                "tracking.pairing_tolerance",
+                format!(
+                    "must be a finite, non-negative time in seconds, got {}",
+                    t.pairing_tolerance
+                ),
+            ));
+        }
         Ok(())
     }
+}
+
+/// A unit quaternion from a config value; refused if its norm is off by more than
+/// [`QUATERNION_NORM_TOLERANCE`] (a typo, not rounding), normalised otherwise.
+fn unit_quaternion(key: &str, q: Quaternion<f64>) -> Result<UnitQuaternion<f64>, ConfigError> {
+    let n = q.norm();
+    if !n.is_finite() || (n - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        return Err(ConfigError::invalid(
+            key,
+            format!("must be a unit quaternion [qx, qy, qz, qw], its norm is {n}"),
+        ));
+    }
+    Ok(UnitQuaternion::from_quaternion(q))
 }
 
 fn known_joint(key: &str, name: &str) -> Result<Joint, ConfigError> {
@@ -321,6 +668,33 @@ mod tests {
         let hip = c.limits.get(Joint::HipFlexion);
         assert!((hip.lower.to_degrees() + 20.0).abs() < 1e-12);
         assert!((hip.upper.to_degrees() - 120.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn params_yaml_round_trips() {
+        let mut c = LegConfig::builtin();
+        c.femur_length = 0.4531;
+        c.side = Side::Left;
+        c.calibration.condyle_center = Vector3::new(0.01, -0.02, -0.45);
+        c.calibration.model_frame_orientation = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
+        c.coupling.sliding_knots = vec![0.0, 0.01, 0.02];
+        let text = c.to_params_yaml();
+        let back = LegConfig::from_yaml_str(&text).unwrap();
+        assert_eq!(back.femur_length, c.femur_length);
+        assert_eq!(back.side, c.side);
+        assert_eq!(back.limits, c.limits);
+        assert_eq!(back.procedures, c.procedures);
+        assert_eq!(back.coupling, c.coupling);
+        assert_eq!(back.tracking, c.tracking);
+        assert_eq!(
+            back.calibration.condyle_center,
+            c.calibration.condyle_center
+        );
+        let angle = back
+            .calibration
+            .model_frame_orientation
+            .angle_to(&c.calibration.model_frame_orientation);
+        assert!(angle < 1e-12);
     }
 
     #[test]

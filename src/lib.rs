@@ -4,7 +4,10 @@
 //! [`model`] is pure math; [`config`] reads the ROS 2 parameter file; [`urdf`] derives a
 //! URDF from the same DH table so other tools see exactly the chain the model computes.
 
+pub mod bag;
 pub mod cli;
 pub mod config;
+pub mod measure;
 pub mod model;
+pub mod sim;
 pub mod urdf;

@@ -1,12 +1,14 @@
 //! The pure leg model: DH chain, joints, FK, Jacobian, limits. No I/O, no ROS, and no
 //! heap allocation on the kinematic paths.
 
+pub mod coupling;
 pub mod dh;
 pub mod jacobian;
 pub mod joints;
 pub mod leg;
 pub mod limits;
 
+pub use coupling::SlidingCurve;
 pub use dh::{DhLink, JointKind};
 pub use jacobian::Jacobian;
 pub use joints::{Anatomical, DhVariables, Joint, JOINT_COUNT, JOINT_NAMES};

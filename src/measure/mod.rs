@@ -1,0 +1,34 @@
+//! Measured versus model: tracked rigid-body poses → measured points and joint angles →
+//! the DH model on those angles → knee and foot errors and the paper's bound.
+//! Pure computation, like `model/`: no I/O, no allocation per sample.
+
+pub mod angles;
+pub mod pairing;
+pub mod pipeline;
+pub mod pose;
+pub mod uncertainty;
+
+pub use pairing::{Body, Paired, Pairer, SkipReason};
+pub use pipeline::{Measurement, Measurer};
+pub use pose::RigidPose;
+
+/// Why a sample produced no measurement. Never a number in disguise.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeasureError {
+    #[error("{body}: {field} is not finite")]
+    NotFinite {
+        body: &'static str,
+        field: &'static str,
+    },
+    #[error("{body}: orientation quaternion has norm {norm}, not 1 (tolerance {tolerance})")]
+    NonUnitQuaternion {
+        body: &'static str,
+        norm: f64,
+        tolerance: f64,
+    },
+    #[error("{segment}: degenerate geometry: {reason}")]
+    Degenerate {
+        segment: &'static str,
+        reason: String,
+    },
+}

@@ -1,0 +1,201 @@
+//! One synchronized sample of pelvis, femur and tibia poses → one [`Measurement`].
+//!
+//! The computation runs in W (hip centre, x lateral, y anterior, z superior). A left leg
+//! is mirrored into a right one (x → −x), measured with the right-leg formulas and the
+//! results mirrored back (SPEC, "Units and frames"). Reported points and error vectors
+//! are in the tracking frame, as the node's `ModelError` message carries them.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::angles::{segment_frame, xyz};
+use super::uncertainty::{bound, UncertaintyBound};
+use super::{MeasureError, RigidPose};
+use crate::config::{Calibration, LegConfig};
+use crate::model::coupling::CouplingError;
+use crate::model::{Anatomical, Joint, JointLimits, Leg, LegError, Side, SlidingCurve, JOINT_COUNT};
+
+#[derive(Debug, thiserror::Error)]
+pub enum MeasurerError {
+    #[error(transparent)]
+    Leg(#[from] LegError),
+    #[error("coupling: {0}")]
+    Coupling(#[from] CouplingError),
+}
+
+/// Everything the pipeline knows about one sample. Points and errors in the tracking
+/// frame (m); `*_w` fields in W for workspace plots; angles anatomical (rad, m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    pub hip: Vector3<f64>,
+    pub knee_measured: Vector3<f64>,
+    pub tibia_top_measured: Vector3<f64>,
+    pub foot_measured: Vector3<f64>,
+    /// Measured joint vector. `body_align` is 0 by construction: W's origin is the
+    /// measured hip centre.
+    pub angles: Anatomical,
+    /// Measured values outside their configured limit: reported and flagged, not dropped.
+    pub out_of_limits: [bool; JOINT_COUNT],
+    pub knee_model: Vector3<f64>,
+    /// The paper's model: measured hip and knee angles, knee translations zero.
+    pub foot_model: Vector3<f64>,
+    /// The coupled model: knee_sliding = s(knee_flexion), other translations zero.
+    pub foot_model_coupled: Vector3<f64>,
+    pub knee_error: Vector3<f64>,
+    pub foot_error: Vector3<f64>,
+    pub foot_error_coupled: Vector3<f64>,
+    pub knee_error_norm: f64,
+    pub foot_error_norm: f64,
+    pub foot_error_coupled_norm: f64,
+    /// e_max of the paper (m).
+    pub uncertainty_bound: f64,
+    /// The coupled model's foot error is within e_max.
+    pub within_bound: bool,
+    pub knee_measured_w: Vector3<f64>,
+    pub foot_measured_w: Vector3<f64>,
+    pub knee_model_w: Vector3<f64>,
+    pub foot_model_w: Vector3<f64>,
+}
+
+/// The configured measurement: an immutable right-leg chain with the CT lengths, the
+/// calibration, limits, the sliding curve and the bound, built once.
+#[derive(Debug, Clone)]
+pub struct Measurer {
+    leg: Leg,
+    side: Side,
+    calibration: Calibration,
+    /// W's axes in the pelvis body's frame, as a matrix.
+    pelvis_r_w: Matrix3<f64>,
+    limits: JointLimits,
+    curve: SlidingCurve,
+    bound: UncertaintyBound,
+}
+
+#[inline]
+fn mirror_if(left: bool, v: Vector3<f64>) -> Vector3<f64> {
+    if left {
+        Vector3::new(-v.x, v.y, v.z)
+    } else {
+        v
+    }
+}
+
+impl Measurer {
+    pub fn new(config: &LegConfig) -> Result<Self, MeasurerError> {
+        Ok(Self {
+            leg: Leg::new(Side::Right, config.femur_length, config.tibia_length)?,
+            side: config.side,
+            calibration: config.calibration,
+            pelvis_r_w: config
+                .calibration
+                .model_frame_orientation
+                .to_rotation_matrix()
+                .into_inner(),
+            limits: config.limits,
+            curve: SlidingCurve::new(&config.coupling.flexion_knots, &config.coupling.sliding_knots)?,
+            bound: bound(&config.uncertainty, config.femur_length, config.tibia_length),
+        })
+    }
+
+    pub fn bound(&self) -> UncertaintyBound {
+        self.bound
+    }
+
+    pub fn sliding_curve(&self) -> &SlidingCurve {
+        &self.curve
+    }
+
+    /// Measures one synchronized sample.
+    pub fn measure(
+        &self,
+        pelvis: &RigidPose,
+        femur: &RigidPose,
+        tibia: &RigidPose,
+    ) -> Result<Measurement, MeasureError> {
+        let c = &self.calibration;
+        let left = self.side == Side::Left;
+        let hip = pelvis.point(&c.hip_center);
+        let r_w = pelvis.rotation * self.pelvis_r_w;
+        let w_t = r_w.transpose();
+        let knee_t = femur.point(&c.condyle_center);
+        let top_t = tibia.point(&c.tibia_top);
+        let foot_t = tibia.point(&c.ankle_center);
+        // Everything in W, mirrored to a right leg if need be.
+        let in_w = |p: Vector3<f64>| mirror_if(left, w_t * (p - hip));
+        let k = in_w(knee_t);
+        let p = in_w(top_t);
+        let f = in_w(foot_t);
+        let ml_f = mirror_if(left, w_t * femur.direction(&c.femur_ml_axis));
+        let ml_t = mirror_if(left, w_t * tibia.direction(&c.tibia_ml_axis));
+
+        let r_c = segment_frame("femur", &Vector3::zeros(), &k, &ml_f)?;
+        let r_t = segment_frame("tibia", &p, &f, &ml_t)?;
+        let (hip_flexion, hip_adduction, hip_rotation) = xyz(&r_c);
+        let (a, knee_varus, knee_rotation) = xyz(&(r_c.transpose() * r_t));
+        let knee_flexion = -a;
+
+        let mut angles = Anatomical::STRAIGHT;
+        angles.set(Joint::HipFlexion, hip_flexion);
+        angles.set(Joint::HipAdduction, hip_adduction);
+        angles.set(Joint::HipRotation, hip_rotation);
+        angles.set(Joint::KneeFlexion, knee_flexion);
+        angles.set(Joint::KneeVarus, knee_varus);
+        angles.set(Joint::KneeRotation, knee_rotation);
+
+        // The paper's model: knee translations zero.
+        let frames = self.leg.frames(&angles.to_dh());
+        let knee_model = frames.knee();
+        let foot_model = frames.foot().translation.vector;
+
+        // Measured knee translations in the model's own prismatic axes: sliding along z5,
+        // medial along z7, gap along z8. They are orthonormal, so the solve is a transpose.
+        let axis = |i: usize| frames.frames[i].rotation.matrix().column(2).into_owned();
+        let axes = Matrix3::from_columns(&[axis(5), axis(7), axis(8)]);
+        let t = axes.transpose() * (p - k);
+        angles.set(Joint::KneeSliding, t.x);
+        angles.set(Joint::KneeMedial, t.y);
+        angles.set(Joint::KneeGap, t.z);
+
+        let mut coupled = angles;
+        coupled.set(Joint::KneeSliding, self.curve.eval(knee_flexion));
+        coupled.set(Joint::KneeMedial, 0.0);
+        coupled.set(Joint::KneeGap, 0.0);
+        let foot_coupled = self.leg.foot_pose(&coupled.to_dh()).translation.vector;
+
+        let mut out_of_limits = [false; JOINT_COUNT];
+        for joint in Joint::ALL {
+            out_of_limits[joint.index()] = !self.limits.get(joint).contains(angles.get(joint));
+        }
+
+        // Back to the patient's side, then to the tracking frame.
+        let phys = |v: Vector3<f64>| mirror_if(left, v);
+        let point = |v: Vector3<f64>| hip + r_w * phys(v);
+        let vector = |v: Vector3<f64>| r_w * phys(v);
+        let knee_error = vector(knee_model - k);
+        let foot_error = vector(foot_model - f);
+        let foot_error_coupled = vector(foot_coupled - f);
+        let foot_error_coupled_norm = foot_error_coupled.norm();
+        Ok(Measurement {
+            hip,
+            knee_measured: knee_t,
+            tibia_top_measured: top_t,
+            foot_measured: foot_t,
+            angles,
+            out_of_limits,
+            knee_model: point(knee_model),
+            foot_model: point(foot_model),
+            foot_model_coupled: point(foot_coupled),
+            knee_error_norm: knee_error.norm(),
+            foot_error_norm: foot_error.norm(),
+            foot_error_coupled_norm,
+            knee_error,
+            foot_error,
+            foot_error_coupled,
+            uncertainty_bound: self.bound.e_max,
+            within_bound: foot_error_coupled_norm <= self.bound.e_max,
+            knee_measured_w: phys(k),
+            foot_measured_w: phys(f),
+            knee_model_w: phys(knee_model),
+            foot_model_w: phys(foot_model),
+        })
+    }
+}

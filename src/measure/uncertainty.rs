@@ -1,0 +1,69 @@
+//! The paper's bound on the model foot error (SPEC "Uncertainty", eqs 5–12).
+//!
+//! `R_e = Rx(φ/√3)·Ry(φ/√3)·Rz(φ/√3)`, `k_fo = (R_e − I)·v_f`, `τ1 = ‖k_fo‖ + ‖k_c‖`,
+//! `τ2 = ‖k_s + k_xz + k_c‖ + ‖(R_e − I)·v_t‖`, `e_max = τ1 + τ2 − k_ts,max`.
+//! We compute the collinear case the SPEC's defaults assume: k_s (= k_ts,max), k_xz and
+//! k_c along one line, so ‖k_t‖ is the sum of their lengths and subtracting the scalar
+//! k_ts,max is exact. v_f and v_t are the femur and tibia along the straight leg
+//! (0, 0, −L): the bound is one number per patient, as the paper reports it.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::config::UncertaintyInputs;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UncertaintyBound {
+    pub tau1: f64,
+    pub tau2: f64,
+    pub e_max: f64,
+}
+
+/// `R_e − I` for an angular error φ shared equally by the three axes.
+pub fn rotation_error(phi: f64) -> Matrix3<f64> {
+    let s = phi / 3f64.sqrt();
+    let r = Rotation3::from_axis_angle(&Vector3::x_axis(), s)
+        * Rotation3::from_axis_angle(&Vector3::y_axis(), s)
+        * Rotation3::from_axis_angle(&Vector3::z_axis(), s);
+    r.matrix() - Matrix3::identity()
+}
+
+/// τ1, τ2 and e_max for femur length `l_f` and tibia length `l_t` (m).
+pub fn bound(inputs: &UncertaintyInputs, l_f: f64, l_t: f64) -> UncertaintyBound {
+    let re = rotation_error(inputs.phi);
+    let k_fo = re * Vector3::new(0.0, 0.0, -l_f);
+    let k_to = re * Vector3::new(0.0, 0.0, -l_t);
+    let tau1 = k_fo.norm() + inputs.k_c;
+    let k_t = inputs.k_ts_max + inputs.k_xz + inputs.k_c;
+    let tau2 = k_t + k_to.norm();
+    UncertaintyBound {
+        tau1,
+        tau2,
+        e_max: tau1 + tau2 - inputs.k_ts_max,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::LegConfig;
+
+    #[test]
+    fn default_inputs_reproduce_the_papers_figures() {
+        let c = LegConfig::builtin();
+        let b = bound(&c.uncertainty, c.femur_length, c.tibia_length);
+        // The paper prints mm to two decimals.
+        assert!((b.tau1 * 1e3 - 1.59).abs() < 0.005, "tau1 {}", b.tau1 * 1e3);
+        assert!((b.tau2 * 1e3 - 22.92).abs() < 0.005, "tau2 {}", b.tau2 * 1e3);
+        assert!((b.e_max * 1e3 - 3.51).abs() < 0.005, "e_max {}", b.e_max * 1e3);
+    }
+
+    #[test]
+    fn rotation_error_of_a_small_angle_moves_a_vector_by_phi_times_its_normal_part() {
+        // A rotation by φ about (1,1,1)/√3 to first order: |(R−I)v| ≈ φ·|v|·sin(angle to axis).
+        let phi = 1e-4;
+        let v = Vector3::new(0.0, 0.0, -1.0);
+        let moved = (rotation_error(phi) * v).norm();
+        let expected = phi * (2.0f64 / 3.0).sqrt();
+        assert!((moved - expected).abs() < 1e-9);
+    }
+}

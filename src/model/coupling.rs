@@ -1,0 +1,165 @@
+//! Knee sliding as a function of flexion (SPEC, "Knee sliding coupled to flexion").
+//!
+//! A monotone piecewise-cubic Hermite interpolant (Fritsch–Carlson slopes, the PCHIP of
+//! MATLAB and SciPy): it passes through the knots, never overshoots them (a sliding curve
+//! that rose past 21 mm between knots would be anatomy nobody measured), and is held
+//! flat outside the knot range.
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CouplingError {
+    #[error("flexion and sliding knots need the same length, at least 2 (got {0} and {1})")]
+    Length(usize, usize),
+    #[error("flexion knots must be finite and strictly increasing")]
+    NotIncreasing,
+    #[error("sliding knots must be finite")]
+    NotFinite,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlidingCurve {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl SlidingCurve {
+    /// Builds the curve; knots are (flexion rad, anterior sliding m).
+    pub fn new(flexion: &[f64], sliding: &[f64]) -> Result<Self, CouplingError> {
+        let n = flexion.len();
+        if n != sliding.len() || n < 2 {
+            return Err(CouplingError::Length(n, sliding.len()));
+        }
+        if flexion.iter().any(|v| !v.is_finite()) || flexion.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(CouplingError::NotIncreasing);
+        }
+        if sliding.iter().any(|v| !v.is_finite()) {
+            return Err(CouplingError::NotFinite);
+        }
+        let h: Vec<f64> = flexion.windows(2).map(|w| w[1] - w[0]).collect();
+        let delta: Vec<f64> = (0..n - 1).map(|k| (sliding[k + 1] - sliding[k]) / h[k]).collect();
+        let mut slope = vec![0.0; n];
+        if n == 2 {
+            slope = vec![delta[0]; 2];
+        } else {
+            for k in 1..n - 1 {
+                if delta[k - 1] * delta[k] > 0.0 {
+                    let w1 = 2.0 * h[k] + h[k - 1];
+                    let w2 = h[k] + 2.0 * h[k - 1];
+                    slope[k] = (w1 + w2) / (w1 / delta[k - 1] + w2 / delta[k]);
+                }
+            }
+            slope[0] = end_slope(h[0], h[1], delta[0], delta[1]);
+            slope[n - 1] = end_slope(h[n - 2], h[n - 3], delta[n - 2], delta[n - 3]);
+        }
+        Ok(Self {
+            x: flexion.to_vec(),
+            y: sliding.to_vec(),
+            slope,
+        })
+    }
+
+    /// Sliding (m) at knee flexion `flexion` (rad); flat outside the knots.
+    pub fn eval(&self, flexion: f64) -> f64 {
+        let n = self.x.len();
+        if flexion <= self.x[0] {
+            return self.y[0];
+        }
+        if flexion >= self.x[n - 1] {
+            return self.y[n - 1];
+        }
+        // A handful of knots: a linear scan beats a binary search and allocates nothing.
+        let k = self.x.windows(2).position(|w| flexion < w[1]).unwrap_or(n - 2);
+        let h = self.x[k + 1] - self.x[k];
+        let t = (flexion - self.x[k]) / h;
+        let (t2, t3) = (t * t, t * t * t);
+        let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+        let h10 = t3 - 2.0 * t2 + t;
+        let h01 = -2.0 * t3 + 3.0 * t2;
+        let h11 = t3 - t2;
+        h00 * self.y[k] + h10 * h * self.slope[k] + h01 * self.y[k + 1] + h11 * h * self.slope[k + 1]
+    }
+}
+
+/// The shape-preserving three-point end slope (as SciPy's `PchipInterpolator`).
+fn end_slope(h0: f64, h1: f64, d0: f64, d1: f64) -> f64 {
+    let m = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+    if m.signum() != d0.signum() || d0 == 0.0 {
+        0.0
+    } else if d0.signum() != d1.signum() && m.abs() > 3.0 * d0.abs() {
+        3.0 * d0
+    } else {
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn default_curve() -> SlidingCurve {
+        SlidingCurve::new(
+            &[0.0, 86.6f64.to_radians(), 120f64.to_radians()],
+            &[0.0, 0.0145, 0.021],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn passes_through_the_knots_and_is_flat_outside() {
+        let c = default_curve();
+        assert_eq!(c.eval(0.0), 0.0);
+        assert!((c.eval(86.6f64.to_radians()) - 0.0145).abs() < 1e-15);
+        assert!((c.eval(120f64.to_radians()) - 0.021).abs() < 1e-15);
+        assert_eq!(c.eval(-0.1), 0.0);
+        assert_eq!(c.eval(2.4), 0.021);
+    }
+
+    #[test]
+    fn is_monotone_and_stays_within_the_knot_values() {
+        let c = default_curve();
+        let mut last = f64::NEG_INFINITY;
+        for i in 0..=2000 {
+            let f = -0.2 + 2.6 * i as f64 / 2000.0;
+            let s = c.eval(f);
+            assert!(s >= last - 1e-18, "not monotone at {f}");
+            assert!((0.0..=0.021).contains(&s));
+            last = s;
+        }
+    }
+
+    #[test]
+    fn reproduces_linear_data_exactly() {
+        let c = SlidingCurve::new(&[0.0, 0.5, 1.5, 2.0], &[0.0, 0.005, 0.015, 0.02]).unwrap();
+        for f in [0.1, 0.7, 1.2, 1.9] {
+            assert!((c.eval(f) - 0.01 * f).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn is_continuously_differentiable_at_an_interior_knot() {
+        let c = default_curve();
+        let k = 86.6f64.to_radians();
+        let h = 1e-6;
+        let left = (c.eval(k) - c.eval(k - h)) / h;
+        let right = (c.eval(k + h) - c.eval(k)) / h;
+        assert!((left - right).abs() < 1e-5, "{left} vs {right}");
+    }
+
+    #[test]
+    fn flat_segment_has_zero_slopes_at_a_plateau() {
+        // Fritsch–Carlson: where data stop rising, the curve must not overshoot.
+        let c = SlidingCurve::new(&[0.0, 1.0, 2.0, 3.0], &[0.0, 0.01, 0.01, 0.02]).unwrap();
+        for i in 0..=100 {
+            let f = 1.0 + i as f64 / 100.0;
+            assert!((c.eval(f) - 0.01).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn rejects_bad_knots() {
+        assert!(SlidingCurve::new(&[0.0], &[0.0]).is_err());
+        assert!(SlidingCurve::new(&[0.0, 1.0], &[0.0]).is_err());
+        assert!(SlidingCurve::new(&[0.0, 0.0], &[0.0, 0.1]).is_err());
+        assert!(SlidingCurve::new(&[0.0, 1.0], &[0.0, f64::NAN]).is_err());
+    }
+}

@@ -1,0 +1,239 @@
+//! Angle extraction round-trips: known anatomical angles → rigid-body poses built here
+//! from plain rotations (not the model) → the measurement → the same angles to 1e-9.
+
+use leg_dh::config::{Calibration, LegConfig};
+use leg_dh::measure::{Measurer, RigidPose};
+use leg_dh::model::{Anatomical, Joint, Side, JOINT_COUNT};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const L4: f64 = 0.453;
+const L10: f64 = 0.372;
+
+fn rx(a: f64) -> Matrix3<f64> {
+    *Rotation3::from_axis_angle(&Vector3::x_axis(), a).matrix()
+}
+fn ry(a: f64) -> Matrix3<f64> {
+    *Rotation3::from_axis_angle(&Vector3::y_axis(), a).matrix()
+}
+fn rz(a: f64) -> Matrix3<f64> {
+    *Rotation3::from_axis_angle(&Vector3::z_axis(), a).matrix()
+}
+
+fn random_rotation(rng: &mut StdRng) -> Matrix3<f64> {
+    let q = UnitQuaternion::from_euler_angles(
+        rng.gen_range(-3.1..3.1),
+        rng.gen_range(-1.5..1.5),
+        rng.gen_range(-3.1..3.1),
+    );
+    q.to_rotation_matrix().into_inner()
+}
+
+fn random_vector(rng: &mut StdRng, scale: f64) -> Vector3<f64> {
+    Vector3::new(
+        rng.gen_range(-scale..scale),
+        rng.gen_range(-scale..scale),
+        rng.gen_range(-scale..scale),
+    )
+}
+
+fn pose(rotation: Matrix3<f64>, position: Vector3<f64>) -> RigidPose {
+    let q = UnitQuaternion::from_matrix(&rotation);
+    RigidPose::from_parts("test", position.into(), [q.i, q.j, q.k, q.w]).unwrap()
+}
+
+struct Built {
+    config: LegConfig,
+    pelvis: RigidPose,
+    femur: RigidPose,
+    tibia: RigidPose,
+}
+
+/// Builds tracked poses and a matching exact calibration for anatomical `truth`.
+fn build(truth: &Anatomical, side: Side, rng: &mut StdRng) -> Built {
+    let g = |j: Joint| truth.get(j);
+    // Right-leg segment geometry in W (x lateral, y anterior, z superior).
+    let femur_w = rx(g(Joint::HipFlexion)) * ry(g(Joint::HipAdduction)) * rz(g(Joint::HipRotation));
+    let knee_w = femur_w * Vector3::new(0.0, 0.0, -L4);
+    let flexed = femur_w * rx(-g(Joint::KneeFlexion));
+    let angled = flexed * ry(g(Joint::KneeVarus));
+    let tibia_w = angled * rz(g(Joint::KneeRotation));
+    let top_w = knee_w
+        + flexed * Vector3::y() * g(Joint::KneeSliding)
+        + angled * -Vector3::x() * g(Joint::KneeMedial)
+        + angled * -Vector3::z() * g(Joint::KneeGap);
+    let foot_w = top_w + tibia_w * Vector3::new(0.0, 0.0, -L10);
+    // A left leg is the mirror image (x → −x); its frames stay proper rotations.
+    let m = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+    let (femur_w, tibia_w, knee_w, top_w, foot_w, lateral_f, lateral_t) = match side {
+        Side::Right => (
+            femur_w,
+            tibia_w,
+            knee_w,
+            top_w,
+            foot_w,
+            femur_w * Vector3::x(),
+            tibia_w * Vector3::x(),
+        ),
+        Side::Left => (
+            m * femur_w * m,
+            m * tibia_w * m,
+            m * knee_w,
+            m * top_w,
+            m * foot_w,
+            m * femur_w * Vector3::x(),
+            m * tibia_w * Vector3::x(),
+        ),
+    };
+    // W somewhere in the tracking frame; rigid bodies at random offsets on their segments.
+    let r_w = random_rotation(rng);
+    let hip = random_vector(rng, 1.0);
+    let to_t = |v: Vector3<f64>| hip + r_w * v;
+    let (rp, tp) = (random_rotation(rng), random_vector(rng, 0.3) + hip);
+    let (rf, tf) = (
+        r_w * femur_w * random_rotation(rng),
+        hip + r_w * femur_w * random_vector(rng, 0.1),
+    );
+    let (rt, tt) = (
+        r_w * tibia_w * random_rotation(rng),
+        to_t(top_w) + r_w * tibia_w * random_vector(rng, 0.1),
+    );
+    let local = |r: &Matrix3<f64>, t: &Vector3<f64>, p: Vector3<f64>| r.transpose() * (p - t);
+    let calibration = Calibration {
+        hip_center: local(&rp, &tp, hip),
+        model_frame_orientation: UnitQuaternion::from_matrix(&(rp.transpose() * r_w)),
+        condyle_center: local(&rf, &tf, to_t(knee_w)),
+        femur_ml_axis: rf.transpose() * r_w * lateral_f,
+        tibia_top: local(&rt, &tt, to_t(top_w)),
+        ankle_center: local(&rt, &tt, to_t(foot_w)),
+        tibia_ml_axis: rt.transpose() * r_w * lateral_t,
+    };
+    let mut config = LegConfig::builtin();
+    config.side = side;
+    config.calibration = calibration;
+    Built {
+        config,
+        pelvis: pose(rp, tp),
+        femur: pose(rf, tf),
+        tibia: pose(rt, tt),
+    }
+}
+
+fn random_truth(rng: &mut StdRng) -> Anatomical {
+    let d = f64::to_radians;
+    let mut a = Anatomical::STRAIGHT;
+    a.set(Joint::HipFlexion, rng.gen_range(d(-20.0)..d(120.0)));
+    a.set(Joint::HipAdduction, rng.gen_range(d(-45.0)..d(30.0)));
+    a.set(Joint::HipRotation, rng.gen_range(d(-45.0)..d(40.0)));
+    a.set(Joint::KneeFlexion, rng.gen_range(d(-5.0)..d(140.0)));
+    a.set(Joint::KneeSliding, rng.gen_range(-0.021..0.021));
+    a.set(Joint::KneeVarus, rng.gen_range(d(-8.0)..d(8.0)));
+    a.set(Joint::KneeMedial, rng.gen_range(-0.002..0.002));
+    a.set(Joint::KneeGap, rng.gen_range(0.0..0.003));
+    a.set(Joint::KneeRotation, rng.gen_range(d(-35.0)..d(30.0)));
+    a
+}
+
+fn measure(truth: &Anatomical, side: Side, rng: &mut StdRng) -> leg_dh::measure::Measurement {
+    let b = build(truth, side, rng);
+    Measurer::new(&b.config)
+        .unwrap()
+        .measure(&b.pelvis, &b.femur, &b.tibia)
+        .unwrap()
+}
+
+#[test]
+fn angles_round_trip_over_random_poses_on_both_legs() {
+    let mut rng = StdRng::seed_from_u64(42);
+    let mut worst = 0.0f64;
+    for i in 0..2000 {
+        let side = if i % 2 == 0 { Side::Right } else { Side::Left };
+        let truth = random_truth(&mut rng);
+        let m = measure(&truth, side, &mut rng);
+        for j in 0..JOINT_COUNT {
+            let d = (m.angles.0[j] - truth.0[j]).abs();
+            worst = worst.max(d);
+            assert!(
+                d < 1e-9,
+                "{side:?} joint {}: {} vs {}",
+                Joint::ALL[j],
+                m.angles.0[j],
+                truth.0[j]
+            );
+        }
+        // CT lengths equal the true ones here, so the knee error is only rounding.
+        assert!(m.knee_error_norm < 1e-9, "{}", m.knee_error_norm);
+        assert!(m.out_of_limits.iter().all(|o| !o));
+    }
+    println!("worst angle/translation round-trip error: {worst:.2e}");
+}
+
+#[test]
+fn paper_model_foot_error_is_the_knee_translation() {
+    let mut rng = StdRng::seed_from_u64(7);
+    for side in [Side::Right, Side::Left] {
+        let mut truth = random_truth(&mut rng);
+        truth.set(Joint::KneeMedial, 0.0);
+        truth.set(Joint::KneeGap, 0.0);
+        let m = measure(&truth, side, &mut rng);
+        // Zero translations in the model: the foot misses by exactly the sliding.
+        assert!((m.foot_error_norm - truth.get(Joint::KneeSliding).abs()).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn each_joint_is_measured_with_its_sign() {
+    let mut rng = StdRng::seed_from_u64(3);
+    for side in [Side::Right, Side::Left] {
+        for joint in Joint::ALL.iter().skip(1) {
+            let mut truth = Anatomical::STRAIGHT;
+            // Varus and knee rotation are measured on a flexed knee, as they occur.
+            if matches!(
+                joint,
+                Joint::KneeVarus | Joint::KneeRotation | Joint::KneeSliding
+            ) {
+                truth.set(Joint::KneeFlexion, 0.8);
+            }
+            let value = if joint.unit() == "m" { 0.001 } else { 0.1 };
+            truth.set(*joint, value);
+            let m = measure(&truth, side, &mut rng);
+            assert!(
+                (m.angles.get(*joint) - value).abs() < 1e-9,
+                "{side:?} {joint}: {}",
+                m.angles.get(*joint)
+            );
+        }
+    }
+}
+
+#[test]
+fn out_of_limit_measurements_are_reported_and_flagged() {
+    let mut rng = StdRng::seed_from_u64(5);
+    let mut truth = Anatomical::STRAIGHT;
+    truth.set(Joint::KneeFlexion, 150f64.to_radians());
+    let m = measure(&truth, Side::Right, &mut rng);
+    assert!((m.angles.get(Joint::KneeFlexion) - 150f64.to_radians()).abs() < 1e-9);
+    assert!(m.out_of_limits[Joint::KneeFlexion.index()]);
+    assert_eq!(m.out_of_limits.iter().filter(|o| **o).count(), 1);
+}
+
+#[test]
+fn degenerate_tracking_is_an_error_not_a_number() {
+    let mut rng = StdRng::seed_from_u64(9);
+    let b = build(&Anatomical::STRAIGHT, Side::Right, &mut rng);
+    let mut config = b.config.clone();
+    // Femoral ML axis along the mechanical axis: no twist can be measured.
+    let along = b.femur.rotation.transpose()
+        * (b.pelvis.point(&config.calibration.hip_center)
+            - b.femur.point(&config.calibration.condyle_center));
+    config.calibration.femur_ml_axis = along;
+    let err = Measurer::new(&config)
+        .unwrap()
+        .measure(&b.pelvis, &b.femur, &b.tibia)
+        .unwrap_err();
+    assert!(
+        err.to_string().starts_with("femur: degenerate geometry"),
+        "{err}"
+    );
+}
