@@ -9,5 +9,6 @@ pub mod cli;
 pub mod config;
 pub mod measure;
 pub mod model;
+pub mod replay;
 pub mod sim;
 pub mod urdf;

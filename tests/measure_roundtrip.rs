@@ -237,3 +237,31 @@ fn degenerate_tracking_is_an_error_not_a_number() {
         "{err}"
     );
 }
+
+#[test]
+fn coupled_model_foot_error_vanishes_when_sliding_follows_the_curve() {
+    let mut rng = StdRng::seed_from_u64(11);
+    let curve = leg_dh::model::SlidingCurve::new(
+        &LegConfig::builtin().coupling.flexion_knots,
+        &LegConfig::builtin().coupling.sliding_knots,
+    )
+    .unwrap();
+    for side in [Side::Right, Side::Left] {
+        for _ in 0..200 {
+            let mut truth = random_truth(&mut rng);
+            truth.set(
+                Joint::KneeSliding,
+                curve.eval(truth.get(Joint::KneeFlexion)),
+            );
+            truth.set(Joint::KneeMedial, 0.0);
+            truth.set(Joint::KneeGap, 0.0);
+            let m = measure(&truth, side, &mut rng);
+            assert!(
+                m.foot_error_coupled_norm < 1e-9,
+                "{side:?}: {}",
+                m.foot_error_coupled_norm
+            );
+            assert!(m.within_bound);
+        }
+    }
+}

@@ -34,6 +34,21 @@ enum Command {
         #[arg(long)]
         procedure: Option<String>,
     },
+    /// Replay a bag's tracking topics through the measurement: errors.csv, summary.json
+    /// and the paper's figures 7, 11 and 12 (SVG) in DIR.
+    Replay {
+        /// A .mcap file or a rosbag2 directory.
+        bag: PathBuf,
+        /// ROS 2 parameter file with the calibration (simulate writes one next to its bag).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the SVG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
     /// Write the URDF of the configured leg (joint values anatomical, 0 = straight leg).
     Urdf {
         /// ROS 2 parameter file; default: the built-in patient.
@@ -42,6 +57,22 @@ enum Command {
         /// Output file (default: stdout).
         #[arg(long, short)]
         out: Option<PathBuf>,
+    },
+    /// Simulate a cadaver session: a ROS 2 MCAP bag of tracked rigid bodies and ground
+    /// truth, and its parameter file beside it (session.mcap -> session.yaml).
+    Simulate {
+        /// Output bag (.mcap).
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Seed of the patient set-up, CT error and marker noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Session length in seconds (214.8 s at 120 Hz = 25,776 samples).
+        #[arg(long, default_value_t = leg_dh::sim::DEFAULT_DURATION, allow_negative_numbers = true)]
+        duration: f64,
+        /// Tracking rate in Hz.
+        #[arg(long, default_value_t = leg_dh::sim::DEFAULT_RATE, allow_negative_numbers = true)]
+        rate: f64,
     },
 }
 
@@ -72,6 +103,27 @@ fn main() -> anyhow::Result<()> {
             let stdout = std::io::BufWriter::new(std::io::stdout().lock());
             leg_dh::cli::fk::run(&config, procedure.as_deref(), dh, stdin, stdout)?;
         }
+        Command::Replay {
+            bag,
+            config,
+            out,
+            no_plots,
+        } => {
+            let config = load_config(config.as_ref())?;
+            let outcome = leg_dh::cli::replay::run(&bag, &config, &out, !no_plots)?;
+            let s = &outcome.summary;
+            let mm = |v: &serde_json::Value| v.as_f64().map_or(f64::NAN, |x| x * 1e3);
+            println!(
+                "{} samples -> {}: knee error median {:.3} mm, foot error (paper) max {:.2} mm, foot error (coupled) max {:.3} mm, e_max {:.2} mm, skipped poses {}",
+                outcome.samples,
+                out.display(),
+                mm(&s["errors"]["knee_error_norm"]["median"]),
+                mm(&s["errors"]["foot_error_norm"]["max"]),
+                mm(&s["errors"]["foot_error_coupled_norm"]["max"]),
+                mm(&s["uncertainty"]["e_max"]),
+                s["skipped"]["total_poses"]
+            );
+        }
         Command::Urdf { config, out } => {
             let config = load_config(config.as_ref())?;
             let text = leg_dh::urdf::to_string(&config)?;
@@ -80,6 +132,20 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?,
                 None => std::io::stdout().lock().write_all(text.as_bytes())?,
             }
+        }
+        Command::Simulate {
+            out,
+            seed,
+            duration,
+            rate,
+        } => {
+            let options = leg_dh::sim::SimOptions {
+                seed,
+                duration,
+                rate,
+                ..Default::default()
+            };
+            leg_dh::cli::simulate::run(options, &out, std::io::stdout().lock())?;
         }
     }
     Ok(())

@@ -1,3 +1,5 @@
 //! The command-line front ends over the library (the binary only parses arguments).
 
 pub mod fk;
+pub mod replay;
+pub mod simulate;

@@ -15,7 +15,8 @@ pub const MIN_ML_ORTHOGONALITY: f64 = 0.1;
 #[inline]
 pub fn xyz(r: &Matrix3<f64>) -> (f64, f64, f64) {
     let a = (-r[(1, 2)]).atan2(r[(2, 2)]);
-    let b = r[(0, 2)].atan2(r[(0, 0)].hypot(r[(0, 1)]));
+    // Entries of a rotation matrix: no overflow to guard against, so no `hypot`.
+    let b = r[(0, 2)].atan2((r[(0, 0)] * r[(0, 0)] + r[(0, 1)] * r[(0, 1)]).sqrt());
     let c = (-r[(0, 1)]).atan2(r[(0, 0)]);
     (a, b, c)
 }
@@ -30,7 +31,7 @@ pub fn segment_frame(
 ) -> Result<Matrix3<f64>, MeasureError> {
     let axis = proximal - distal;
     let length = axis.norm();
-    if !(length >= MIN_AXIS_LENGTH) {
+    if length.is_nan() || length < MIN_AXIS_LENGTH {
         return Err(MeasureError::Degenerate {
             segment,
             reason: format!("mechanical axis is {:.3} mm long", length * 1e3),
@@ -38,7 +39,7 @@ pub fn segment_frame(
     }
     let z = axis / length;
     let ml_norm = ml_axis.norm();
-    if !(ml_norm > 1e-12) {
+    if ml_norm.is_nan() || ml_norm <= 1e-12 {
         return Err(MeasureError::Degenerate {
             segment,
             reason: "medio-lateral axis has zero length".into(),
@@ -46,7 +47,7 @@ pub fn segment_frame(
     }
     let x_raw = ml_axis - z * ml_axis.dot(&z);
     let x_norm = x_raw.norm();
-    if !(x_norm >= MIN_ML_ORTHOGONALITY * ml_norm) {
+    if x_norm.is_nan() || x_norm < MIN_ML_ORTHOGONALITY * ml_norm {
         return Err(MeasureError::Degenerate {
             segment,
             reason: format!(
@@ -79,7 +80,13 @@ mod tests {
 
     #[test]
     fn straight_segment_frame_is_identity() {
-        let f = segment_frame("femur", &Vector3::zeros(), &Vector3::new(0.0, 0.0, -0.45), &Vector3::new(2.0, 0.0, 0.3)).unwrap();
+        let f = segment_frame(
+            "femur",
+            &Vector3::zeros(),
+            &Vector3::new(0.0, 0.0, -0.45),
+            &Vector3::new(2.0, 0.0, 0.3),
+        )
+        .unwrap();
         assert!((f - Matrix3::identity()).abs().max() < 1e-15);
     }
 
@@ -90,7 +97,10 @@ mod tests {
         assert!(segment_frame("femur", &o, &Vector3::new(0.0, 0.0, -1e-4), &Vector3::x()).is_err());
         assert!(segment_frame("femur", &o, &down, &Vector3::zeros()).is_err());
         let err = segment_frame("tibia", &o, &down, &Vector3::new(0.01, 0.0, 1.0)).unwrap_err();
-        assert!(err.to_string().contains("tibia") && err.to_string().contains("mechanical axis"), "{err}");
+        assert!(
+            err.to_string().contains("tibia") && err.to_string().contains("mechanical axis"),
+            "{err}"
+        );
         assert!(segment_frame("tibia", &o, &down, &Vector3::new(f64::NAN, 0.0, 0.0)).is_err());
     }
 }

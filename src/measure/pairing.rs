@@ -166,14 +166,22 @@ mod tests {
         // Femur sample at 20 ms lost: pelvis and tibia at 20 ms are skipped, 30 ms pairs.
         let ms = 1_000_000;
         let ev = [
-            (P, 10 * ms), (F, 10 * ms), (T, 10 * ms),
-            (P, 20 * ms), (T, 20 * ms),
-            (P, 30 * ms), (F, 30 * ms), (T, 30 * ms),
+            (P, 10 * ms),
+            (F, 10 * ms),
+            (T, 10 * ms),
+            (P, 20 * ms),
+            (T, 20 * ms),
+            (P, 30 * ms),
+            (F, 30 * ms),
+            (T, 30 * ms),
         ];
         let (paired, skipped) = run(&ev, 0.002);
         assert_eq!(paired.len(), 2);
         assert_eq!(paired[1], [5, 6, 7]);
-        assert_eq!(skipped, vec![SkipReason::Unpaired(P), SkipReason::Unpaired(T)]);
+        assert_eq!(
+            skipped,
+            vec![SkipReason::Unpaired(P), SkipReason::Unpaired(T)]
+        );
     }
 
     #[test]

@@ -12,7 +12,9 @@ use super::uncertainty::{bound, UncertaintyBound};
 use super::{MeasureError, RigidPose};
 use crate::config::{Calibration, LegConfig};
 use crate::model::coupling::CouplingError;
-use crate::model::{Anatomical, Joint, JointLimits, Leg, LegError, Side, SlidingCurve, JOINT_COUNT};
+use crate::model::{
+    Anatomical, Joint, JointLimits, Leg, LegError, Side, SlidingCurve, JOINT_COUNT,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum MeasurerError {
@@ -91,8 +93,15 @@ impl Measurer {
                 .to_rotation_matrix()
                 .into_inner(),
             limits: config.limits,
-            curve: SlidingCurve::new(&config.coupling.flexion_knots, &config.coupling.sliding_knots)?,
-            bound: bound(&config.uncertainty, config.femur_length, config.tibia_length),
+            curve: SlidingCurve::new(
+                &config.coupling.flexion_knots,
+                &config.coupling.sliding_knots,
+            )?,
+            bound: bound(
+                &config.uncertainty,
+                config.femur_length,
+                config.tibia_length,
+            ),
         })
     }
 
@@ -102,6 +111,19 @@ impl Measurer {
 
     pub fn sliding_curve(&self) -> &SlidingCurve {
         &self.curve
+    }
+
+    /// The foot error (m) of the model fed with the measured angles and the given knee
+    /// translations (sliding, medial, gap) instead of zero: with the true translations of
+    /// a synthetic session it isolates what the paper's bound is about.
+    pub fn foot_error_with_translations(&self, m: &Measurement, translations: [f64; 3]) -> f64 {
+        let mut a = m.angles;
+        a.set(Joint::KneeSliding, translations[0]);
+        a.set(Joint::KneeMedial, translations[1]);
+        a.set(Joint::KneeGap, translations[2]);
+        let left = self.side == Side::Left;
+        let foot = mirror_if(left, self.leg.foot_pose(&a.to_dh()).translation.vector);
+        (foot - m.foot_measured_w).norm()
     }
 
     /// Measures one synchronized sample.
@@ -155,11 +177,9 @@ impl Measurer {
         angles.set(Joint::KneeMedial, t.y);
         angles.set(Joint::KneeGap, t.z);
 
-        let mut coupled = angles;
-        coupled.set(Joint::KneeSliding, self.curve.eval(knee_flexion));
-        coupled.set(Joint::KneeMedial, 0.0);
-        coupled.set(Joint::KneeGap, 0.0);
-        let foot_coupled = self.leg.foot_pose(&coupled.to_dh()).translation.vector;
+        // The coupled model differs only in q6, a prismatic joint along z5 that turns
+        // nothing: every later frame, the foot included, moves by s·z5. No second FK.
+        let foot_coupled = foot_model + axis(5) * self.curve.eval(knee_flexion);
 
         let mut out_of_limits = [false; JOINT_COUNT];
         for joint in Joint::ALL {

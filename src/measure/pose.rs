@@ -45,7 +45,9 @@ impl RigidPose {
             });
         }
         Ok(Self {
-            rotation: UnitQuaternion::from_quaternion(q).to_rotation_matrix().into_inner(),
+            rotation: UnitQuaternion::from_quaternion(q)
+                .to_rotation_matrix()
+                .into_inner(),
             position: Vector3::from(position),
         })
     }
@@ -69,10 +71,15 @@ mod tests {
 
     #[test]
     fn refuses_nan_and_non_unit_quaternions_naming_the_body() {
-        let e = RigidPose::from_parts("femur", [0.0, f64::NAN, 0.0], [0.0, 0.0, 0.0, 1.0]).unwrap_err();
+        let e =
+            RigidPose::from_parts("femur", [0.0, f64::NAN, 0.0], [0.0, 0.0, 0.0, 1.0]).unwrap_err();
         assert_eq!(e.to_string(), "femur: position is not finite");
         let e = RigidPose::from_parts("tibia", [0.0; 3], [0.0, 0.0, 0.0, 1.1]).unwrap_err();
-        assert!(e.to_string().starts_with("tibia: orientation quaternion has norm 1.1"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("tibia: orientation quaternion has norm 1.1"),
+            "{e}"
+        );
         let e = RigidPose::from_parts("pelvis", [0.0; 3], [0.0; 4]).unwrap_err();
         assert!(matches!(e, MeasureError::NonUnitQuaternion { .. }));
         assert!(RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, 0.0, 1.0005]).is_ok());

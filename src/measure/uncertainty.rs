@@ -53,8 +53,16 @@ mod tests {
         let b = bound(&c.uncertainty, c.femur_length, c.tibia_length);
         // The paper prints mm to two decimals.
         assert!((b.tau1 * 1e3 - 1.59).abs() < 0.005, "tau1 {}", b.tau1 * 1e3);
-        assert!((b.tau2 * 1e3 - 22.92).abs() < 0.005, "tau2 {}", b.tau2 * 1e3);
-        assert!((b.e_max * 1e3 - 3.51).abs() < 0.005, "e_max {}", b.e_max * 1e3);
+        assert!(
+            (b.tau2 * 1e3 - 22.92).abs() < 0.005,
+            "tau2 {}",
+            b.tau2 * 1e3
+        );
+        assert!(
+            (b.e_max * 1e3 - 3.51).abs() < 0.005,
+            "e_max {}",
+            b.e_max * 1e3
+        );
     }
 
     #[test]

@@ -36,7 +36,9 @@ impl SlidingCurve {
             return Err(CouplingError::NotFinite);
         }
         let h: Vec<f64> = flexion.windows(2).map(|w| w[1] - w[0]).collect();
-        let delta: Vec<f64> = (0..n - 1).map(|k| (sliding[k + 1] - sliding[k]) / h[k]).collect();
+        let delta: Vec<f64> = (0..n - 1)
+            .map(|k| (sliding[k + 1] - sliding[k]) / h[k])
+            .collect();
         let mut slope = vec![0.0; n];
         if n == 2 {
             slope = vec![delta[0]; 2];
@@ -68,7 +70,11 @@ impl SlidingCurve {
             return self.y[n - 1];
         }
         // A handful of knots: a linear scan beats a binary search and allocates nothing.
-        let k = self.x.windows(2).position(|w| flexion < w[1]).unwrap_or(n - 2);
+        let k = self
+            .x
+            .windows(2)
+            .position(|w| flexion < w[1])
+            .unwrap_or(n - 2);
         let h = self.x[k + 1] - self.x[k];
         let t = (flexion - self.x[k]) / h;
         let (t2, t3) = (t * t, t * t * t);
@@ -76,7 +82,10 @@ impl SlidingCurve {
         let h10 = t3 - 2.0 * t2 + t;
         let h01 = -2.0 * t3 + 3.0 * t2;
         let h11 = t3 - t2;
-        h00 * self.y[k] + h10 * h * self.slope[k] + h01 * self.y[k + 1] + h11 * h * self.slope[k + 1]
+        h00 * self.y[k]
+            + h10 * h * self.slope[k]
+            + h01 * self.y[k + 1]
+            + h11 * h * self.slope[k + 1]
     }
 }
 

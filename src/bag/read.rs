@@ -1,0 +1,482 @@
+//! Reading ROS 2 MCAP bags: one `.mcap` file, or a rosbag2 directory (`metadata.yaml`
+//! and its `.mcap` files, read in the order the metadata lists them).
+//!
+//! A bag is read whole or not at all: a file that is truncated (no footer or end magic,
+//! a record cut short), fails a CRC, has bytes after its end magic, or whose data section
+//! disagrees with its summary's message counts is refused with an error naming the file
+//! and what failed, and nothing that preceded the damage is returned. A measurement
+//! silently computed on part of a session is worse than none; `mcap recover` salvages a
+//! damaged file when that is really wanted.
+//!
+//! The `mcap` crate is built without its zstd/lz4 features (they need a C toolchain), so
+//! compressed chunks are refused with [`BagError::UnsupportedCompression`]. rosbag2's
+//! default MCAP preset writes uncompressed chunks (without chunk CRCs, which are then
+//! skipped), as does this crate; only the `zstd_fast`/`zstd_small` presets compress.
+//!
+//! Files are streamed (a 1 MiB buffer and one chunk at a time), so memory follows what
+//! is decoded, not the size of the bag.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fs::File;
+use std::io::{BufReader, Read, Seek};
+use std::path::{Path, PathBuf};
+
+use mcap::read::Summary;
+use mcap::sans_io::{LinearReaderOptions, SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+use mcap::{Channel, McapError};
+
+use super::error::BagError;
+use super::messages::RosMessage;
+
+/// One topic of a bag, as its summary (or its messages) describe it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicInfo {
+    pub topic: String,
+    /// The schema name, e.g. `geometry_msgs/msg/PoseStamped` (empty without a schema).
+    pub type_name: String,
+    pub schema_encoding: String,
+    pub message_encoding: String,
+    /// Messages on the topic over all files, when every file has statistics.
+    pub message_count: Option<u64>,
+}
+
+/// A decoded message with the time the recorder logged it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stamped<M> {
+    pub log_time_ns: u64,
+    pub message: M,
+}
+
+/// One file of a bag with its summary (read first: it is where truncation shows).
+struct BagFile {
+    path: PathBuf,
+    len: u64,
+    summary: Option<Summary>,
+}
+
+/// The `.mcap` files of `path`, in reading order.
+pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
+    let meta = std::fs::metadata(path).map_err(|source| io_error(path, source))?;
+    if meta.is_file() {
+        return Ok(vec![path.to_owned()]);
+    }
+    let metadata_yaml = path.join("metadata.yaml");
+    if metadata_yaml.is_file() {
+        if let Some(files) = files_from_metadata(path, &metadata_yaml)? {
+            return Ok(files);
+        }
+    }
+    let entries = std::fs::read_dir(path).map_err(|source| io_error(path, source))?;
+    let mut files = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|source| io_error(path, source))?;
+        let p = entry.path();
+        if p.extension().is_some_and(|e| e == "mcap") && p.is_file() {
+            files.push(p);
+        }
+    }
+    if files.is_empty() {
+        return Err(BagError::NotABag {
+            path: path.display().to_string(),
+            reason: "a directory without .mcap files".into(),
+        });
+    }
+    // rosbag2 names its splits <name>_0.mcap, <name>_1.mcap, …: shorter names first
+    // keeps _2 before _10.
+    files.sort_by(|a, b| {
+        let (a, b) = (a.as_os_str(), b.as_os_str());
+        a.len().cmp(&b.len()).then_with(|| a.cmp(b))
+    });
+    Ok(files)
+}
+
+/// `relative_file_paths` of a rosbag2 `metadata.yaml`; `None` if it lists none.
+fn files_from_metadata(dir: &Path, yaml: &Path) -> Result<Option<Vec<PathBuf>>, BagError> {
+    let text = std::fs::read_to_string(yaml).map_err(|source| io_error(yaml, source))?;
+    let bad = |reason: String| BagError::Metadata {
+        path: yaml.display().to_string(),
+        reason,
+    };
+    let doc: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(&text).map_err(|e| bad(format!("not YAML: {e}")))?;
+    let info = doc
+        .get("rosbag2_bagfile_information")
+        .ok_or_else(|| bad("no 'rosbag2_bagfile_information' mapping".into()))?;
+    if let Some(storage) = info.get("storage_identifier").and_then(|v| v.as_str()) {
+        if storage != "mcap" {
+            return Err(bad(format!(
+                "storage '{storage}' is not read, only 'mcap' (convert with `ros2 bag convert`)"
+            )));
+        }
+    }
+    let Some(list) = info
+        .get("relative_file_paths")
+        .and_then(|v| v.as_sequence())
+    else {
+        return Ok(None);
+    };
+    let mut files = Vec::with_capacity(list.len());
+    for entry in list {
+        let name = entry
+            .as_str()
+            .ok_or_else(|| bad("relative_file_paths holds a non-string entry".into()))?;
+        // Old rosbag2 releases prefixed the bag directory's own name.
+        let direct = dir.join(name);
+        let flat = Path::new(name).file_name().map(|f| dir.join(f));
+        let found = match flat {
+            Some(f) if !direct.is_file() && f.is_file() => f,
+            _ => direct,
+        };
+        if !found.is_file() {
+            return Err(bad(format!(
+                "lists {name}, which is not in {}",
+                dir.display()
+            )));
+        }
+        files.push(found);
+    }
+    Ok((!files.is_empty()).then_some(files))
+}
+
+fn open_files(path: &Path) -> Result<Vec<BagFile>, BagError> {
+    bag_files(path)?
+        .into_iter()
+        .map(|p| {
+            let mut file = File::open(&p).map_err(|source| io_error(&p, source))?;
+            let len = file
+                .metadata()
+                .map_err(|source| io_error(&p, source))?
+                .len();
+            let summary = read_summary(&mut file, len)
+                .map_err(|e| mcap_error(&p, "reading the footer and summary", e))?;
+            if let Some(s) = &summary {
+                if let Some(ci) = s.chunk_indexes.iter().find(|c| !c.compression.is_empty()) {
+                    return Err(BagError::UnsupportedCompression {
+                        path: p.display().to_string(),
+                        compression: ci.compression.clone(),
+                    });
+                }
+            }
+            Ok(BagFile {
+                path: p,
+                len,
+                summary,
+            })
+        })
+        .collect()
+}
+
+fn read_summary(file: &mut File, len: u64) -> Result<Option<Summary>, McapError> {
+    let mut reader = SummaryReader::new_with_options(
+        SummaryReaderOptions::default()
+            .with_file_size(len)
+            .with_record_length_limit(usize::try_from(len).unwrap_or(usize::MAX)),
+    );
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let read = file.read(reader.insert(n))?;
+                reader.notify_read(read);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = file.seek(to)?;
+                reader.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(reader.finish())
+}
+
+/// Every topic of the bag at `path` (all files merged), sorted by name.
+pub fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
+    let files = open_files(path)?;
+    let mut out: BTreeMap<String, TopicInfo> = BTreeMap::new();
+    let all_have_stats = files
+        .iter()
+        .all(|f| f.summary.as_ref().is_some_and(|s| s.stats.is_some()));
+    for f in &files {
+        let Some(summary) = &f.summary else { continue };
+        for channel in summary.channels.values() {
+            let count = summary
+                .stats
+                .as_ref()
+                .and_then(|s| s.channel_message_counts.get(&channel.id).copied())
+                .unwrap_or(0);
+            let info = out
+                .entry(channel.topic.clone())
+                .or_insert_with(|| topic_info(channel));
+            if all_have_stats {
+                *info.message_count.get_or_insert(0) += count;
+            }
+        }
+    }
+    Ok(out.into_values().collect())
+}
+
+fn topic_info(channel: &Channel<'_>) -> TopicInfo {
+    let (type_name, schema_encoding) = match &channel.schema {
+        Some(s) => (s.name.clone(), s.encoding.clone()),
+        None => (String::new(), String::new()),
+    };
+    TopicInfo {
+        topic: channel.topic.clone(),
+        type_name,
+        schema_encoding,
+        message_encoding: channel.message_encoding.clone(),
+        message_count: None,
+    }
+}
+
+/// ROS 1-style names (`pkg/Type`) as the `pkg/msg/Type` rosbag2 uses.
+fn normalised_type(name: &str) -> String {
+    let mut parts = name.split('/');
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(pkg), Some(ty), None) => format!("{pkg}/msg/{ty}"),
+        _ => name.to_owned(),
+    }
+}
+
+/// Refuses a channel that does not carry `M` as CDR.
+fn check_channel<M: RosMessage>(channel: &Channel<'_>) -> Result<(), BagError> {
+    let topic = || channel.topic.clone();
+    let Some(schema) = &channel.schema else {
+        return Err(BagError::WrongType {
+            topic: topic(),
+            found: "(no schema)".into(),
+            expected: M::TYPE_NAME.into(),
+        });
+    };
+    if normalised_type(&schema.name) != M::TYPE_NAME {
+        return Err(BagError::WrongType {
+            topic: topic(),
+            found: schema.name.clone(),
+            expected: M::TYPE_NAME.into(),
+        });
+    }
+    if channel.message_encoding != "cdr" {
+        return Err(BagError::WrongMessageEncoding {
+            topic: topic(),
+            found: channel.message_encoding.clone(),
+        });
+    }
+    if schema.encoding != "ros2msg" && schema.encoding != "ros2idl" {
+        return Err(BagError::WrongSchemaEncoding {
+            topic: topic(),
+            found: schema.encoding.clone(),
+        });
+    }
+    Ok(())
+}
+
+/// All messages of one topic, sorted by log time.
+pub fn read_topic<M: RosMessage>(path: &Path, topic: &str) -> Result<Vec<Stamped<M>>, BagError> {
+    let mut out = read_unique::<M>(path, &[topic])?;
+    Ok(out.pop().unwrap_or_default())
+}
+
+/// All messages of several topics of one type in one pass, one `Vec` per topic in the
+/// order given (a topic named twice comes back twice), each sorted by log time (stable:
+/// equal times keep file order).
+pub fn read_topics<M: RosMessage + Clone>(
+    path: &Path,
+    topics: &[&str],
+) -> Result<Vec<Vec<Stamped<M>>>, BagError> {
+    let mut unique: Vec<&str> = Vec::with_capacity(topics.len());
+    for t in topics {
+        if !unique.contains(t) {
+            unique.push(t);
+        }
+    }
+    let mut read = read_unique::<M>(path, &unique)?;
+    if unique.len() == topics.len() {
+        return Ok(read);
+    }
+    let mut out = Vec::with_capacity(topics.len());
+    for (i, t) in topics.iter().enumerate() {
+        let slot = unique.iter().position(|u| u == t).unwrap_or(0);
+        let last_use = !topics[i + 1..].contains(t);
+        out.push(if last_use {
+            std::mem::take(&mut read[slot])
+        } else {
+            read[slot].clone()
+        });
+    }
+    Ok(out)
+}
+
+fn read_unique<M: RosMessage>(
+    path: &Path,
+    topics: &[&str],
+) -> Result<Vec<Vec<Stamped<M>>>, BagError> {
+    let files = open_files(path)?;
+    let slot_of = |topic: &str| topics.iter().position(|t| *t == topic);
+    let mut out: Vec<Vec<Stamped<M>>> = topics.iter().map(|_| Vec::new()).collect();
+    let mut present: BTreeSet<String> = BTreeSet::new();
+    let mut found = vec![false; topics.len()];
+
+    // With summaries, refuse a missing topic or a wrong type before reading any data.
+    let all_summarised = files.iter().all(|f| f.summary.is_some());
+    let mut expected = vec![0u64; topics.len()];
+    for summary in files.iter().filter_map(|f| f.summary.as_ref()) {
+        for channel in summary.channels.values() {
+            present.insert(channel.topic.clone());
+            if let Some(slot) = slot_of(&channel.topic) {
+                check_channel::<M>(channel)?;
+                found[slot] = true;
+                if let Some(n) = summary
+                    .stats
+                    .as_ref()
+                    .and_then(|s| s.channel_message_counts.get(&channel.id))
+                {
+                    expected[slot] += n;
+                }
+            }
+        }
+    }
+    if all_summarised {
+        missing_topic(path, topics, &found, &present)?;
+    }
+    for (messages, n) in out.iter_mut().zip(expected) {
+        messages.reserve(usize::try_from(n).unwrap_or(0));
+    }
+
+    for f in &files {
+        scan_file::<M>(f, &slot_of, &mut out, &mut found, &mut present, topics)?;
+    }
+    missing_topic(path, topics, &found, &present)?;
+
+    for messages in &mut out {
+        if !messages.is_sorted_by_key(|m| m.log_time_ns) {
+            messages.sort_by_key(|m| m.log_time_ns);
+        }
+    }
+    Ok(out)
+}
+
+fn missing_topic(
+    path: &Path,
+    topics: &[&str],
+    found: &[bool],
+    present: &BTreeSet<String>,
+) -> Result<(), BagError> {
+    match found.iter().position(|f| !f) {
+        Some(i) => Err(BagError::MissingTopic {
+            topic: topics[i].to_owned(),
+            bag: path.display().to_string(),
+            present: if present.is_empty() {
+                "(none)".into()
+            } else {
+                present.iter().cloned().collect::<Vec<_>>().join(", ")
+            },
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Streams one file, decoding the messages of the wanted topics into `out`.
+fn scan_file<M: RosMessage>(
+    f: &BagFile,
+    slot_of: &dyn Fn(&str) -> Option<usize>,
+    out: &mut [Vec<Stamped<M>>],
+    found: &mut [bool],
+    present: &mut BTreeSet<String>,
+    topics: &[&str],
+) -> Result<(), BagError> {
+    let file = File::open(&f.path).map_err(|source| io_error(&f.path, source))?;
+    let options = LinearReaderOptions::default()
+        .with_validate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_check_finishes_after_end_magic(true)
+        .with_record_length_limit(usize::try_from(f.len).unwrap_or(usize::MAX));
+    let reader =
+        mcap::io::MessageReader::new_with_options(BufReader::with_capacity(1 << 20, file), options);
+    // Channel id → wanted slot, decided (and type-checked) at its first message.
+    let mut slots: HashMap<u16, Option<usize>> = HashMap::new();
+    let mut counts: HashMap<u16, u64> = HashMap::new();
+    let path = || f.path.display().to_string();
+    for message in reader {
+        let message = message.map_err(|e| mcap_error(&f.path, "reading messages", e))?;
+        let channel = &message.channel;
+        let slot = match slots.get(&channel.id) {
+            Some(s) => *s,
+            None => {
+                present.insert(channel.topic.clone());
+                let s = slot_of(&channel.topic);
+                if let Some(i) = s {
+                    check_channel::<M>(channel)?;
+                    found[i] = true;
+                }
+                slots.insert(channel.id, s);
+                s
+            }
+        };
+        let Some(slot) = slot else { continue };
+        *counts.entry(channel.id).or_insert(0) += 1;
+        let decoded = M::from_cdr(&message.data).map_err(|source| BagError::Decode {
+            topic: topics[slot].to_owned(),
+            index: out[slot].len(),
+            log_time_ns: message.log_time,
+            path: path(),
+            source,
+        })?;
+        out[slot].push(Stamped {
+            log_time_ns: message.log_time,
+            message: decoded,
+        });
+    }
+    // The summary's statistics must agree with what the data section held.
+    if let Some(stats) = f.summary.as_ref().and_then(|s| s.stats.as_ref()) {
+        for (id, slot) in &slots {
+            let (Some(slot), Some(expected)) = (slot, stats.channel_message_counts.get(id)) else {
+                continue;
+            };
+            let got = counts.get(id).copied().unwrap_or(0);
+            if got != *expected {
+                return Err(BagError::Corrupt {
+                    path: path(),
+                    what: format!("topic {}", topics[*slot]),
+                    detail: format!(
+                        "the summary counts {expected} messages, the data section holds {got}"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn io_error(path: &Path, source: std::io::Error) -> BagError {
+    BagError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn mcap_error(path: &Path, what: &str, e: McapError) -> BagError {
+    let detail = match e {
+        McapError::UnsupportedCompression(compression) => {
+            return BagError::UnsupportedCompression {
+                path: path.display().to_string(),
+                compression,
+            }
+        }
+        McapError::Io(source) if source.kind() != std::io::ErrorKind::UnexpectedEof => {
+            return io_error(path, source)
+        }
+        McapError::BadMagic => {
+            "it does not start and end with the MCAP magic bytes (cut short while recording \
+             or copying, or not an MCAP file)"
+                .to_owned()
+        }
+        McapError::UnexpectedEof | McapError::Io(_) => {
+            "it ends in the middle of a record (cut short)".to_owned()
+        }
+        other => other.to_string(),
+    };
+    BagError::Corrupt {
+        path: path.display().to_string(),
+        what: what.to_owned(),
+        detail,
+    }
+}

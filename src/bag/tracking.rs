@@ -1,0 +1,79 @@
+//! The tracked rigid-body streams of a session: three `PoseStamped` topics.
+
+use std::path::Path;
+
+use super::error::BagError;
+use super::messages::PoseStamped;
+use super::read::read_topics;
+use crate::config::TrackingConfig;
+
+/// The topics of the pelvis (RB1), femur (RB2) and tibia (RB3) rigid bodies.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TrackingTopics {
+    pub pelvis: String,
+    pub femur: String,
+    pub tibia: String,
+}
+
+impl From<&TrackingConfig> for TrackingTopics {
+    fn from(c: &TrackingConfig) -> Self {
+        Self {
+            pelvis: c.pelvis_topic.clone(),
+            femur: c.femur_topic.clone(),
+            tibia: c.tibia_topic.clone(),
+        }
+    }
+}
+
+/// One tracked pose as recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimedPose {
+    /// When the recorder logged it (ns since the epoch).
+    pub log_time_ns: u64,
+    /// The message's header stamp (ns since the epoch): when the tracker measured it.
+    pub stamp_ns: i64,
+    pub frame_id: String,
+    /// Metres, in `frame_id`.
+    pub position: [f64; 3],
+    /// Quaternion x, y, z, w, as in the message (not normalised here).
+    pub orientation: [f64; 4],
+}
+
+/// Every pose of each body, sorted by log time.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TrackingStreams {
+    pub pelvis: Vec<TimedPose>,
+    pub femur: Vec<TimedPose>,
+    pub tibia: Vec<TimedPose>,
+}
+
+/// Reads the three tracking topics of a `.mcap` file or rosbag2 directory in one pass.
+/// A missing topic, a topic of another type, or a damaged file is an error (see
+/// [`crate::bag::read`]); nothing partial is returned.
+pub fn read_tracking(path: &Path, topics: &TrackingTopics) -> Result<TrackingStreams, BagError> {
+    let names = [
+        topics.pelvis.as_str(),
+        topics.femur.as_str(),
+        topics.tibia.as_str(),
+    ];
+    let mut streams = read_topics::<PoseStamped>(path, &names)?
+        .into_iter()
+        .map(|messages| {
+            messages
+                .into_iter()
+                .map(|m| TimedPose {
+                    log_time_ns: m.log_time_ns,
+                    stamp_ns: m.message.header.stamp_ns(),
+                    frame_id: m.message.header.frame_id,
+                    position: m.message.position,
+                    orientation: m.message.orientation,
+                })
+                .collect::<Vec<_>>()
+        });
+    let mut next = || streams.next().unwrap_or_default();
+    Ok(TrackingStreams {
+        pelvis: next(),
+        femur: next(),
+        tibia: next(),
+    })
+}

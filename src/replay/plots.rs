@@ -1,0 +1,244 @@
+//! The paper's figures from a replay, as SVG (no font files needed):
+//! Figure 11 (hip angles with the knee error), Figure 12 (knee angles with the foot
+//! errors and e_max), Figure 7 (knee and foot workspaces, measured and model, in W).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::Row;
+use crate::model::Joint;
+
+type PlotResult = Result<(), Box<dyn std::error::Error>>;
+
+/// At most this many points per series: a 3.58 min session at 120 Hz is 25,776 samples,
+/// more than a figure can show, and the SVG stays small.
+const MAX_POINTS: usize = 4000;
+
+fn stride(n: usize) -> usize {
+    n.div_ceil(MAX_POINTS).max(1)
+}
+
+fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return 0.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad)..(hi + pad)
+}
+
+struct Series<'a> {
+    label: &'a str,
+    color: RGBColor,
+    value: Box<dyn Fn(&Row) -> f64 + 'a>,
+}
+
+fn time_panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    rows: &[Row],
+    caption: &str,
+    y_desc: &str,
+    series: &[Series],
+) -> PlotResult {
+    let t0 = rows.first().map_or(0.0, |r| r.t);
+    let step = stride(rows.len());
+    let x = range(rows.iter().map(|r| r.t - t0));
+    let y = range(
+        series
+            .iter()
+            .flat_map(|s| rows.iter().step_by(step).map(|r| (s.value)(r))),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .draw()?;
+    for s in series {
+        let color = s.color;
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().step_by(step).map(|r| (r.t - t0, (s.value)(r))),
+                color.stroke_width(1),
+            ))?
+            .label(s.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+fn deg(j: Joint) -> Box<dyn Fn(&Row) -> f64> {
+    Box::new(move |r: &Row| r.m.angles.get(j).to_degrees())
+}
+
+/// Figure 11: hip flexion, adduction and internal rotation, with the knee error.
+pub fn hip_angles(rows: &[Row], path: &Path) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(400);
+    time_panel(
+        &top,
+        rows,
+        "Hip angles (measured)",
+        "angle (deg)",
+        &[
+            Series {
+                label: "hip flexion",
+                color: RED,
+                value: deg(Joint::HipFlexion),
+            },
+            Series {
+                label: "hip adduction",
+                color: BLUE,
+                value: deg(Joint::HipAdduction),
+            },
+            Series {
+                label: "hip internal rotation",
+                color: GREEN,
+                value: deg(Joint::HipRotation),
+            },
+        ],
+    )?;
+    time_panel(
+        &bottom,
+        rows,
+        "Knee error, model − measured",
+        "error (mm)",
+        &[Series {
+            label: "knee error",
+            color: BLACK,
+            value: Box::new(|r| r.m.knee_error_norm * 1e3),
+        }],
+    )?;
+    root.present()?;
+    Ok(())
+}
+
+/// Figure 12: knee flexion, varus and internal rotation, with the foot errors and e_max.
+pub fn knee_angles(rows: &[Row], path: &Path) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(400);
+    time_panel(
+        &top,
+        rows,
+        "Knee angles (measured)",
+        "angle (deg)",
+        &[
+            Series {
+                label: "knee flexion",
+                color: RED,
+                value: deg(Joint::KneeFlexion),
+            },
+            Series {
+                label: "knee varus",
+                color: BLUE,
+                value: deg(Joint::KneeVarus),
+            },
+            Series {
+                label: "tibial internal rotation",
+                color: GREEN,
+                value: deg(Joint::KneeRotation),
+            },
+        ],
+    )?;
+    time_panel(
+        &bottom,
+        rows,
+        "Foot error, model − measured",
+        "error (mm)",
+        &[
+            Series {
+                label: "paper model (knee translations 0)",
+                color: RED,
+                value: Box::new(|r| r.m.foot_error_norm * 1e3),
+            },
+            Series {
+                label: "coupled model (sliding = s(flexion))",
+                color: BLUE,
+                value: Box::new(|r| r.m.foot_error_coupled_norm * 1e3),
+            },
+            Series {
+                label: "uncertainty bound e_max",
+                color: BLACK,
+                value: Box::new(|r| r.m.uncertainty_bound * 1e3),
+            },
+        ],
+    )?;
+    root.present()?;
+    Ok(())
+}
+
+/// Figure 7: knee and foot workspaces in W (mm), sagittal (y–z) and frontal (x–z) views.
+pub fn workspace(rows: &[Row], path: &Path) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(600);
+    let step = stride(rows.len());
+    type Pick = fn(&Row) -> [f64; 3];
+    let sets: [(&str, RGBColor, Pick); 4] = [
+        ("knee measured", BLUE, |r| r.m.knee_measured_w.into()),
+        ("knee model", CYAN, |r| r.m.knee_model_w.into()),
+        ("foot measured", RED, |r| r.m.foot_measured_w.into()),
+        ("foot model", MAGENTA, |r| r.m.foot_model_w.into()),
+    ];
+    for (area, (h, v), caption, x_desc) in [
+        (
+            &left,
+            (1usize, 2usize),
+            "Sagittal view (W)",
+            "anterior y (mm)",
+        ),
+        (&right, (0, 2), "Frontal view (W)", "lateral x (mm)"),
+    ] {
+        let xs = range(
+            sets.iter()
+                .flat_map(|(_, _, f)| rows.iter().step_by(step).map(move |r| f(r)[h] * 1e3)),
+        );
+        let ys = range(
+            sets.iter()
+                .flat_map(|(_, _, f)| rows.iter().step_by(step).map(move |r| f(r)[v] * 1e3)),
+        );
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xs, ys)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc("superior z (mm)")
+            .draw()?;
+        for (label, color, f) in sets {
+            chart
+                .draw_series(
+                    rows.iter()
+                        .step_by(step)
+                        .map(|r| Circle::new((f(r)[h] * 1e3, f(r)[v] * 1e3), 1, color.filled())),
+                )?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
