@@ -80,106 +80,99 @@ fn time_panel(
     Ok(())
 }
 
-fn deg(j: Joint) -> Box<dyn Fn(&Row) -> f64> {
-    Box::new(move |r: &Row| r.m.angles.get(j).to_degrees())
+fn deg(j: Joint) -> impl Fn(&Row) -> f64 {
+    move |r: &Row| r.m.angles.get(j).to_degrees()
+}
+
+/// A titled panel of time series.
+struct Panel<'a> {
+    caption: &'a str,
+    y_desc: &'a str,
+    series: Vec<Series<'a>>,
+}
+
+/// Angles on top, errors below: the layout of the paper's Figures 11 and 12.
+fn angles_over_errors(rows: &[Row], path: &Path, top: Panel, bottom: Panel) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (upper, lower) = root.split_vertically(400);
+    for (area, panel) in [(&upper, top), (&lower, bottom)] {
+        time_panel(area, rows, panel.caption, panel.y_desc, &panel.series)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+fn series<'a>(label: &'a str, color: RGBColor, value: impl Fn(&Row) -> f64 + 'a) -> Series<'a> {
+    Series {
+        label,
+        color,
+        value: Box::new(value),
+    }
+}
+
+fn mm(f: fn(&Row) -> f64) -> impl Fn(&Row) -> f64 {
+    move |r| f(r) * 1e3
 }
 
 /// Figure 11: hip flexion, adduction and internal rotation, with the knee error.
 pub fn hip_angles(rows: &[Row], path: &Path) -> PlotResult {
-    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(400);
-    time_panel(
-        &top,
+    angles_over_errors(
         rows,
-        "Hip angles (measured)",
-        "angle (deg)",
-        &[
-            Series {
-                label: "hip flexion",
-                color: RED,
-                value: deg(Joint::HipFlexion),
-            },
-            Series {
-                label: "hip adduction",
-                color: BLUE,
-                value: deg(Joint::HipAdduction),
-            },
-            Series {
-                label: "hip internal rotation",
-                color: GREEN,
-                value: deg(Joint::HipRotation),
-            },
-        ],
-    )?;
-    time_panel(
-        &bottom,
-        rows,
-        "Knee error, model − measured",
-        "error (mm)",
-        &[Series {
-            label: "knee error",
-            color: BLACK,
-            value: Box::new(|r| r.m.knee_error_norm * 1e3),
-        }],
-    )?;
-    root.present()?;
-    Ok(())
+        path,
+        Panel {
+            caption: "Hip angles (measured)",
+            y_desc: "angle (deg)",
+            series: vec![
+                series("hip flexion", RED, deg(Joint::HipFlexion)),
+                series("hip adduction", BLUE, deg(Joint::HipAdduction)),
+                series("hip internal rotation", GREEN, deg(Joint::HipRotation)),
+            ],
+        },
+        Panel {
+            caption: "Knee error, model − measured",
+            y_desc: "error (mm)",
+            series: vec![series("knee error", BLACK, mm(|r| r.m.knee_error_norm))],
+        },
+    )
 }
 
 /// Figure 12: knee flexion, varus and internal rotation, with the foot errors and e_max.
 pub fn knee_angles(rows: &[Row], path: &Path) -> PlotResult {
-    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(400);
-    time_panel(
-        &top,
+    angles_over_errors(
         rows,
-        "Knee angles (measured)",
-        "angle (deg)",
-        &[
-            Series {
-                label: "knee flexion",
-                color: RED,
-                value: deg(Joint::KneeFlexion),
-            },
-            Series {
-                label: "knee varus",
-                color: BLUE,
-                value: deg(Joint::KneeVarus),
-            },
-            Series {
-                label: "tibial internal rotation",
-                color: GREEN,
-                value: deg(Joint::KneeRotation),
-            },
-        ],
-    )?;
-    time_panel(
-        &bottom,
-        rows,
-        "Foot error, model − measured",
-        "error (mm)",
-        &[
-            Series {
-                label: "paper model (knee translations 0)",
-                color: RED,
-                value: Box::new(|r| r.m.foot_error_norm * 1e3),
-            },
-            Series {
-                label: "coupled model (sliding = s(flexion))",
-                color: BLUE,
-                value: Box::new(|r| r.m.foot_error_coupled_norm * 1e3),
-            },
-            Series {
-                label: "uncertainty bound e_max",
-                color: BLACK,
-                value: Box::new(|r| r.m.uncertainty_bound * 1e3),
-            },
-        ],
-    )?;
-    root.present()?;
-    Ok(())
+        path,
+        Panel {
+            caption: "Knee angles (measured)",
+            y_desc: "angle (deg)",
+            series: vec![
+                series("knee flexion", RED, deg(Joint::KneeFlexion)),
+                series("knee varus", BLUE, deg(Joint::KneeVarus)),
+                series("tibial internal rotation", GREEN, deg(Joint::KneeRotation)),
+            ],
+        },
+        Panel {
+            caption: "Foot error, model − measured",
+            y_desc: "error (mm)",
+            series: vec![
+                series(
+                    "paper model (knee translations 0)",
+                    RED,
+                    mm(|r| r.m.foot_error_norm),
+                ),
+                series(
+                    "coupled model (sliding = s(flexion))",
+                    BLUE,
+                    mm(|r| r.m.foot_error_coupled_norm),
+                ),
+                series(
+                    "uncertainty bound e_max",
+                    BLACK,
+                    mm(|r| r.m.uncertainty_bound),
+                ),
+            ],
+        },
+    )
 }
 
 /// Figure 7: knee and foot workspaces in W (mm), sagittal (y–z) and frontal (x–z) views.
