@@ -58,6 +58,15 @@ enum Command {
         #[arg(long, short)]
         out: Option<PathBuf>,
     },
+    /// The ROS 2 node: desired angles -> /leg/foot_target, tracking -> /leg/model_error,
+    /// the URDF on /robot_description. Arguments as for any ROS 2 node:
+    /// --ros-args --params-file FILE [-p name:=value] [-r from:=to]. The domain id is
+    /// ROS_DOMAIN_ID. Run it inside a loopback-only namespace (launch_scripts/node.sh).
+    Node {
+        /// --ros-args ... (everything after `node`).
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+        ros_args: Vec<String>,
+    },
     /// Simulate a cadaver session: a ROS 2 MCAP bag of tracked rigid bodies and ground
     /// truth, and its parameter file beside it (session.mcap -> session.yaml).
     Simulate {
@@ -133,6 +142,7 @@ fn main() -> anyhow::Result<()> {
                 None => std::io::stdout().lock().write_all(text.as_bytes())?,
             }
         }
+        Command::Node { ros_args } => leg_dh::cli::node::run(&ros_args)?,
         Command::Simulate {
             out,
             seed,

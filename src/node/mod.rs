@@ -1,0 +1,19 @@
+//! `leg_dh node`: the ROS 2 node a manipulator stack runs beside the optical tracker.
+//! Desired joint angles become foot targets (after the safety checks of [`commands`]),
+//! tracked rigid bodies become live model-versus-measured errors (the measurement code
+//! of the offline replay, see [`tracking`]), and the URDF goes out on
+//! `/robot_description`.
+//!
+//! The node is a thin adapter: [`ros`] moves messages between DDS (ros2-client on tokio)
+//! and [`core::Core`], which holds every rule and is tested without a network.
+
+pub mod args;
+pub mod commands;
+pub mod core;
+pub mod diagnostics;
+pub mod messages;
+pub mod params;
+pub mod ros;
+pub mod tracking;
+
+pub use ros::{run, NodeError};

@@ -1,0 +1,384 @@
+//! The ros2-client glue: endpoints with explicit QoS, the spinner (discovery and the
+//! parameter services), the event loop and shutdown. No decisions are made here; they
+//! are all in [`Core`].
+
+use std::pin::pin;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use futures::StreamExt;
+use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+use ros2_client::{
+    rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+};
+use serde::Serialize;
+use tokio::sync::mpsc;
+
+use super::args::RosArgs;
+use super::core::Core;
+use super::messages::{
+    DiagnosticArray, JointState, LegJointAngles, ModelError, MsgFields, PoseStamped, StringMsg,
+};
+use super::params::{self, Params, Settings};
+use crate::measure::Body;
+
+/// Depth of the command subscriptions and the foot-target publisher: a burst of 1,000
+/// commands is answered in full (the benchmark), at no cost when quiet.
+pub const COMMAND_DEPTH: usize = 1000;
+/// Depth of tracking subscriptions (best-effort) and of the measurement outputs: 100 ms
+/// of a 1 kHz tracker.
+pub const TRACKING_DEPTH: usize = 100;
+/// Depth of the other outputs (diagnostics).
+pub const OUTPUT_DEPTH: usize = 10;
+/// Time for RustDDS to send endpoint and participant disposes before it is torn down.
+const SHUTDOWN_FLUSH: Duration = Duration::from_millis(150);
+
+/// How often staleness is checked: WARN within 100 ms of the tracker stopping needs
+/// timeout (50 ms) + this + publishing.
+pub const STALENESS_TICK: Duration = Duration::from_millis(20);
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Args(#[from] super::args::ArgsError),
+    #[error(transparent)]
+    Params(#[from] params::ParamError),
+    #[error("cannot read parameter file {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("ROS_DOMAIN_ID '{0}' is not a domain id (0..=232)")]
+    DomainId(String),
+    #[error("ROS 2: {0}")]
+    Ros(String),
+    #[error(transparent)]
+    Core(#[from] super::core::CoreError),
+}
+
+fn ros<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
+    move |e| NodeError::Ros(format!("{what}: {e:?}"))
+}
+
+fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(if reliable {
+            Reliability::Reliable {
+                when_full: WhenFull::DEFAULT,
+            }
+        } else {
+            Reliability::BestEffort
+        })
+        .durability(if transient_local {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        })
+        .history(History::KeepLast { depth })
+}
+
+fn type_name<T: MsgFields>() -> MessageTypeName {
+    let pkg = T::TYPE_NAME.split('/').next().unwrap_or_default();
+    let name = T::TYPE_NAME.rsplit('/').next().unwrap_or_default();
+    MessageTypeName::new(pkg, name)
+}
+
+fn domain_id() -> Result<u16, NodeError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) if v.trim().is_empty() => Ok(0),
+        Ok(v) => v
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or(NodeError::DomainId(v)),
+        Err(_) => Ok(0),
+    }
+}
+
+/// Runs `leg_dh node ARGS...` until SIGINT or SIGTERM.
+pub fn run(args: &[String]) -> Result<(), NodeError> {
+    let ros_args = RosArgs::parse(args)?;
+    let mut texts = Vec::new();
+    for path in &ros_args.params_files {
+        texts.push(
+            std::fs::read_to_string(path).map_err(|source| NodeError::Io {
+                path: path.display().to_string(),
+                source,
+            })?,
+        );
+    }
+    let settings = params::load(&texts, &ros_args.params)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Ros(format!("tokio runtime: {e}")))?;
+    runtime.block_on(run_async(ros_args, settings))
+}
+
+struct Outputs {
+    foot_target: Publisher<PoseStamped>,
+    model_error: Publisher<ModelError>,
+    joint_states: Publisher<JointState>,
+    robot_description: Publisher<StringMsg>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+fn publish<M: Serialize + std::fmt::Debug>(p: &Publisher<M>, what: &str, m: M) {
+    if let Err(e) = p.publish(m) {
+        tracing::warn!("publishing {what} failed: {e:?}");
+    }
+}
+
+fn parameter_options(
+    declared: &Params,
+    shared: Arc<Mutex<Params>>,
+    tx: mpsc::UnboundedSender<Settings>,
+) -> NodeOptions {
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(true);
+    for (name, value) in declared {
+        options = options.declare_parameter(name, value.clone());
+    }
+    let validate_state = Arc::clone(&shared);
+    options
+        .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
+            let current = validate_state
+                .lock()
+                .map_err(|_| "parameter state unavailable".to_owned())?;
+            params::check_set(&current, name, value).map(|_| ())
+        }))
+        .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
+            let mut current = shared
+                .lock()
+                .map_err(|_| "parameter state unavailable".to_owned())?;
+            if current.get(name) == Some(value) {
+                return Ok(()); // the initial declaration, or a set to the same value
+            }
+            let settings = params::check_set(&current, name, value)?;
+            current.insert(name.to_owned(), value.clone());
+            tracing::info!("parameter {name} set to {value:?}");
+            tx.send(settings)
+                .map_err(|_| "the node is shutting down".to_owned())
+        }))
+}
+
+async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeError> {
+    let domain = domain_id()?;
+    let context =
+        Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
+            .map_err(ros("creating the DDS participant"))?;
+    let declared = params::declared(&settings)?;
+    let shared = Arc::new(Mutex::new(declared.clone()));
+    let (tx, mut rx) = mpsc::unbounded_channel::<Settings>();
+    let node_name = NodeName::new(
+        ros_args.namespace.as_deref().unwrap_or("/"),
+        ros_args
+            .node_name
+            .as_deref()
+            .unwrap_or(crate::config::NODE_NAME),
+    )
+    .map_err(ros("node name"))?;
+    let mut node: Node = context
+        .new_node(node_name, parameter_options(&declared, shared, tx))
+        .map_err(ros("creating the node"))?;
+
+    let mut core = Core::new(settings)?;
+    let s = core.settings().clone();
+    let t = &s.node.topics;
+    let topic_name = |n: &str| ros_args.remap(n);
+
+    macro_rules! topic {
+        ($ty:ty, $name:expr, $qos:expr) => {{
+            let n = topic_name($name);
+            let name = Name::parse(&n).map_err(ros("topic name"))?;
+            node.create_topic(&name, type_name::<$ty>(), &$qos)
+                .map_err(ros("creating a topic"))?
+        }};
+    }
+    let command_qos = qos(true, false, COMMAND_DEPTH);
+    let tracking_qos = qos(false, false, TRACKING_DEPTH);
+    let measure_qos = qos(true, false, TRACKING_DEPTH);
+    let output_qos = qos(true, false, OUTPUT_DEPTH);
+    let latched_qos = qos(true, true, 1);
+
+    let angles_topic = topic!(LegJointAngles, &t.desired_joint_angles, command_qos);
+    let states_topic = topic!(JointState, &t.desired_joint_states, command_qos);
+    let pelvis_topic = topic!(PoseStamped, &s.config.tracking.pelvis_topic, tracking_qos);
+    let femur_topic = topic!(PoseStamped, &s.config.tracking.femur_topic, tracking_qos);
+    let tibia_topic = topic!(PoseStamped, &s.config.tracking.tibia_topic, tracking_qos);
+    let target_topic = topic!(PoseStamped, &t.foot_target, command_qos);
+    let error_topic = topic!(ModelError, &t.model_error, measure_qos);
+    let joints_topic = topic!(JointState, &t.joint_states, measure_qos);
+    let urdf_topic = topic!(StringMsg, &t.robot_description, latched_qos);
+    let diag_topic = topic!(DiagnosticArray, &t.diagnostics, output_qos);
+
+    let angles_sub = node
+        .create_subscription::<LegJointAngles>(&angles_topic, Some(command_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let states_sub = node
+        .create_subscription::<JointState>(&states_topic, Some(command_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let pelvis_sub = node
+        .create_subscription::<PoseStamped>(&pelvis_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let femur_sub = node
+        .create_subscription::<PoseStamped>(&femur_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let tibia_sub = node
+        .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let out = Outputs {
+        foot_target: node
+            .create_publisher(&target_topic, Some(command_qos.clone()))
+            .map_err(ros("publisher"))?,
+        model_error: node
+            .create_publisher(&error_topic, Some(measure_qos.clone()))
+            .map_err(ros("publisher"))?,
+        joint_states: node
+            .create_publisher(&joints_topic, Some(measure_qos.clone()))
+            .map_err(ros("publisher"))?,
+        robot_description: node
+            .create_publisher(&urdf_topic, Some(latched_qos.clone()))
+            .map_err(ros("publisher"))?,
+        diagnostics: node
+            .create_publisher(&diag_topic, Some(output_qos.clone()))
+            .map_err(ros("publisher"))?,
+    };
+
+    let spinner = node.spinner().map_err(ros("spinner"))?;
+    let spin = tokio::spawn(spinner.spin());
+
+    publish(
+        &out.robot_description,
+        "/robot_description",
+        StringMsg { data: core.urdf()? },
+    );
+    publish(
+        &out.diagnostics,
+        "/diagnostics",
+        core.diagnostics(Instant::now()),
+    );
+    tracing::info!(
+        "leg_dh node up (domain {domain}): {} -> {}, tracking {} {} {}",
+        topic_name(&t.desired_joint_angles),
+        topic_name(&t.foot_target),
+        topic_name(&s.config.tracking.pelvis_topic),
+        topic_name(&s.config.tracking.femur_topic),
+        topic_name(&s.config.tracking.tibia_topic)
+    );
+    rosout!(node, ros2_client::ros2::LogLevel::Info, "leg_dh node up");
+
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .map_err(|e| NodeError::Ros(format!("SIGTERM handler: {e}")))?;
+    // The streams borrow the subscriptions; they end with this block, before shutdown.
+    {
+        let mut angles = pin!(angles_sub.async_stream());
+        let mut states = pin!(states_sub.async_stream());
+        let mut pelvis = pin!(pelvis_sub.async_stream());
+        let mut femur = pin!(femur_sub.async_stream());
+        let mut tibia = pin!(tibia_sub.async_stream());
+        let mut staleness = tokio::time::interval(STALENESS_TICK);
+        staleness.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let period = |s: &Settings| Duration::from_secs_f64(s.node.diagnostics_period);
+        let mut diag_timer = tokio::time::interval(period(core.settings()));
+
+        let reject = |node: &Node,
+                      out: &Outputs,
+                      core: &Core,
+                      source: &str,
+                      e: &super::commands::Rejection| {
+            tracing::warn!("{source} rejected: {e}");
+            rosout!(
+                *node,
+                ros2_client::ros2::LogLevel::Warn,
+                "{} rejected: {}",
+                source,
+                e
+            );
+            publish(
+                &out.diagnostics,
+                "/diagnostics",
+                core.diagnostics(Instant::now()),
+            );
+        };
+        let on_pose = |core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
+            for (error, joints) in core.on_pose(body, &msg, Instant::now()) {
+                publish(&out.model_error, "model_error", error);
+                publish(&out.joint_states, "joint_states", joints);
+            }
+        };
+
+        loop {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => { tracing::info!("SIGINT: shutting down"); break; }
+                _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
+                Some(r) = angles.next() => match r {
+                    Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
+                        Ok(target) => publish(&out.foot_target, "foot_target", target),
+                        Err(e) => reject(&node, &out, &core, "desired_joint_angles", &e),
+                    },
+                    Err(e) => tracing::warn!("desired_joint_angles: unreadable message: {e:?}"),
+                },
+                Some(r) = states.next() => match r {
+                    Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
+                        Ok(target) => publish(&out.foot_target, "foot_target", target),
+                        Err(e) => reject(&node, &out, &core, "desired_joint_states", &e),
+                    },
+                    Err(e) => tracing::warn!("desired_joint_states: unreadable message: {e:?}"),
+                },
+                Some(r) = pelvis.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Pelvis, msg) },
+                Some(r) = femur.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Femur, msg) },
+                Some(r) = tibia.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Tibia, msg) },
+                _ = staleness.tick() => {
+                    if let Some(stale) = core.tick(Instant::now()) {
+                        if stale {
+                            tracing::warn!("tracking stale");
+                            rosout!(node, ros2_client::ros2::LogLevel::Warn, "tracking stale: no pose within tracking_timeout");
+                        } else {
+                            tracing::info!("tracking fresh");
+                        }
+                        publish(&out.diagnostics, "/diagnostics", core.diagnostics(Instant::now()));
+                    }
+                },
+                _ = diag_timer.tick() => publish(&out.diagnostics, "/diagnostics", core.diagnostics(Instant::now())),
+                Some(settings) = rx.recv() => {
+                    let new_period = period(&settings);
+                    let old_period = period(core.settings());
+                    match core.reconfigure(settings).and_then(|_| core.urdf()) {
+                        Ok(urdf) => {
+                            publish(&out.robot_description, "/robot_description", StringMsg { data: urdf });
+                            if new_period != old_period {
+                                diag_timer = tokio::time::interval(new_period);
+                            }
+                        }
+                        // Cannot happen: the parameter services validated the same settings.
+                        Err(e) => tracing::error!("parameter change not applied: {e}"),
+                    }
+                },
+            }
+        }
+    }
+
+    // Stop the spinner first (it serves discovery and parameters), then the endpoints.
+    node.stop_spinner();
+    match tokio::time::timeout(Duration::from_secs(2), spin).await {
+        Ok(Ok(Ok(()))) => {}
+        Ok(Ok(Err(e))) => tracing::debug!("spinner ended with {e:?}"),
+        Ok(Err(e)) => tracing::debug!("spinner task: {e}"),
+        Err(_) => tracing::debug!("spinner did not stop within 2 s"),
+    }
+    drop(out);
+    drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
+    // Dropping an endpoint only queues its SEDP dispose; RustDDS's event loop sends it.
+    // Dropping the participant right away stops that loop within a millisecond, the
+    // disposes never leave, and peers keep the endpoints matched until the 50 s lease
+    // runs out (measured with rclpy). Give discovery a moment to send them.
+    tokio::time::sleep(SHUTDOWN_FLUSH).await;
+    drop(node);
+    tokio::time::sleep(SHUTDOWN_FLUSH).await;
+    drop(context);
+    Ok(())
+}

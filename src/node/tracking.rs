@@ -1,0 +1,304 @@
+//! The live tracking state, without ROS: the same [`Pairer`] and [`Measurer`] as the
+//! offline replay (so a bag played in real time gives the replay's samples), plus what
+//! only a live stream has: arrival times, staleness, and the latest pelvis pose for the
+//! foot targets' frame.
+//!
+//! Staleness is judged by arrival time (a monotonic clock), not header stamps: a bag
+//! played back keeps its recorded stamps, and the tracker's clock need not be ours.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+
+use crate::measure::{Body, Measurement, Measurer, Pairer, RigidPose, SkipReason};
+
+/// One pose as it arrived, validated only when paired (as the replay does).
+#[derive(Debug, Clone)]
+pub struct Arrival {
+    pub position: [f64; 3],
+    pub orientation: [f64; 4],
+    pub frame_id: String,
+    pub at: Instant,
+}
+
+/// A measured sample, ready to publish.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// The pelvis pose's header stamp (ns).
+    pub stamp_ns: i64,
+    /// The pelvis pose's frame (the tracking frame).
+    pub frame_id: String,
+    pub measurement: Measurement,
+}
+
+/// Counters for diagnostics.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrackingCounts {
+    pub measured: u64,
+    pub rejected: u64,
+    pub unpaired: u64,
+    pub out_of_order: u64,
+    /// Paired samples refused because a pose in them had arrived too long ago.
+    pub stale_samples: u64,
+    /// Times the tracking went from fresh to stale.
+    pub stale_events: u64,
+    pub last_rejection: String,
+}
+
+#[derive(Debug)]
+pub struct TrackingState {
+    timeout: Duration,
+    tolerance_s: f64,
+    pairer: Pairer<Arrival>,
+    last_arrival: [Option<Instant>; 3],
+    last_stamp: [Option<i64>; 3],
+    newest_stamp: Option<i64>,
+    pelvis: Option<(RigidPose, String, Instant)>,
+    measured_foot_w: Option<(Vector3<f64>, Instant)>,
+    was_stale: bool,
+    /// The last event was a refused pose or sample (cleared by the next good sample).
+    pub last_invalid: bool,
+    pub counts: TrackingCounts,
+    paired: Vec<crate::measure::Paired<Arrival>>,
+    skipped: Vec<SkipReason>,
+}
+
+impl TrackingState {
+    pub fn new(pairing_tolerance_s: f64, timeout_s: f64) -> Self {
+        Self {
+            timeout: Duration::from_secs_f64(timeout_s.max(0.0)),
+            tolerance_s: pairing_tolerance_s,
+            pairer: Pairer::new(pairing_tolerance_s),
+            last_arrival: [None; 3],
+            last_stamp: [None; 3],
+            newest_stamp: None,
+            pelvis: None,
+            measured_foot_w: None,
+            was_stale: true,
+            last_invalid: false,
+            counts: TrackingCounts::default(),
+            paired: Vec::new(),
+            skipped: Vec::new(),
+        }
+    }
+
+    /// New parameters: pairing restarts (queued poses were paired under the old rule).
+    pub fn reconfigure(&mut self, pairing_tolerance_s: f64, timeout_s: f64) {
+        self.timeout = Duration::from_secs_f64(timeout_s.max(0.0));
+        if pairing_tolerance_s != self.tolerance_s {
+            self.tolerance_s = pairing_tolerance_s;
+            self.pairer = Pairer::new(pairing_tolerance_s);
+            self.last_stamp = [None; 3];
+        }
+    }
+
+    fn fresh(&self, at: Option<Instant>, now: Instant) -> bool {
+        at.is_some_and(|t| now.saturating_duration_since(t) <= self.timeout)
+    }
+
+    /// Which bodies are stale now (never seen, or last pose older than the timeout).
+    pub fn stale_bodies(&self, now: Instant) -> [bool; 3] {
+        std::array::from_fn(|i| !self.fresh(self.last_arrival[i], now))
+    }
+
+    pub fn is_stale(&self, now: Instant) -> bool {
+        self.stale_bodies(now).iter().any(|s| *s)
+    }
+
+    /// The latest valid pelvis pose and its frame, if fresh.
+    pub fn fresh_pelvis(&self, now: Instant) -> Option<(&RigidPose, &str)> {
+        self.pelvis
+            .as_ref()
+            .filter(|(_, _, at)| self.fresh(Some(*at), now))
+            .map(|(p, f, _)| (p, f.as_str()))
+    }
+
+    /// The last measured foot (W), if the tracking is fresh.
+    pub fn fresh_measured_foot_w(&self, now: Instant) -> Option<Vector3<f64>> {
+        if self.is_stale(now) {
+            return None;
+        }
+        self.measured_foot_w
+            .filter(|(_, at)| self.fresh(Some(*at), now))
+            .map(|(f, _)| f)
+    }
+
+    /// Called periodically: returns `Some(stale)` when the stale/fresh state changed.
+    /// While stale, poses waiting for a partner that can no longer come are dropped, so
+    /// a stopped body cannot make the queues grow.
+    pub fn tick(&mut self, now: Instant) -> Option<bool> {
+        let stale = self.is_stale(now);
+        if stale {
+            if let Some(newest) = self.newest_stamp {
+                let horizon = newest.saturating_sub(self.timeout.as_nanos() as i64);
+                self.pairer.drop_older_than(horizon, &mut self.skipped);
+                self.tally();
+            }
+        }
+        if stale == self.was_stale {
+            return None;
+        }
+        self.was_stale = stale;
+        if stale {
+            self.counts.stale_events += 1;
+        }
+        Some(stale)
+    }
+
+    fn tally(&mut self) {
+        for s in self.skipped.drain(..) {
+            match s {
+                SkipReason::Unpaired(_) => self.counts.unpaired += 1,
+                SkipReason::OutOfOrder(_) => self.counts.out_of_order += 1,
+            }
+        }
+    }
+
+    /// One pose arrived. Returns the samples it completed (usually zero or one).
+    pub fn push(
+        &mut self,
+        body: Body,
+        stamp_ns: i64,
+        arrival: Arrival,
+        measurer: &Measurer,
+        out: &mut Vec<Sample>,
+    ) {
+        let b = body as usize;
+        let now = arrival.at;
+        // A tracker (or a bag player) that restarts after a pause starts its stamps
+        // again: pairing restarts with it instead of refusing every pose as out of order.
+        if !self.fresh(self.last_arrival[b], now)
+            && self.last_stamp[b].is_some_and(|s| stamp_ns <= s)
+        {
+            self.pairer = Pairer::new(self.tolerance_s);
+            self.last_stamp = [None; 3];
+            self.newest_stamp = None;
+        }
+        self.last_arrival[b] = Some(now);
+        self.last_stamp[b] = Some(stamp_ns);
+        self.newest_stamp = Some(self.newest_stamp.map_or(stamp_ns, |n| n.max(stamp_ns)));
+        if body == Body::Pelvis {
+            match RigidPose::from_parts("pelvis", arrival.position, arrival.orientation) {
+                Ok(p) => self.pelvis = Some((p, arrival.frame_id.clone(), now)),
+                Err(_) => self.pelvis = None,
+            }
+        }
+        self.pairer
+            .push(body, stamp_ns, arrival, &mut self.paired, &mut self.skipped);
+        self.tally();
+        let paired = std::mem::take(&mut self.paired);
+        for p in paired {
+            let [pelvis, femur, tibia] = &p.items;
+            if [pelvis, femur, tibia]
+                .iter()
+                .any(|a| !self.fresh(Some(a.at), now))
+            {
+                self.counts.stale_samples += 1;
+                continue;
+            }
+            let get =
+                |b: Body, a: &Arrival| RigidPose::from_parts(b.name(), a.position, a.orientation);
+            let result = get(Body::Pelvis, pelvis).and_then(|pp| {
+                let f = get(Body::Femur, femur)?;
+                let t = get(Body::Tibia, tibia)?;
+                measurer.measure(&pp, &f, &t)
+            });
+            match result {
+                Ok(m) => {
+                    self.counts.measured += 1;
+                    self.last_invalid = false;
+                    self.measured_foot_w = Some((m.foot_measured_w, now));
+                    out.push(Sample {
+                        stamp_ns: p.stamp_ns,
+                        frame_id: pelvis.frame_id.clone(),
+                        measurement: m,
+                    });
+                }
+                Err(e) => {
+                    self.counts.rejected += 1;
+                    self.last_invalid = true;
+                    self.counts.last_rejection = e.to_string();
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::LegConfig;
+
+    fn arrival(at: Instant, z: f64) -> Arrival {
+        Arrival {
+            position: [0.0, 0.0, z],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            frame_id: "tracker".into(),
+            at,
+        }
+    }
+
+    /// The default calibration puts each body frame on its segment at the straight leg.
+    fn push_sample(s: &mut TrackingState, m: &Measurer, stamp: i64, at: Instant) -> Vec<Sample> {
+        let mut out = Vec::new();
+        s.push(Body::Pelvis, stamp, arrival(at, 0.0), m, &mut out);
+        s.push(Body::Femur, stamp, arrival(at, 0.0), m, &mut out);
+        s.push(Body::Tibia, stamp, arrival(at, -0.453), m, &mut out);
+        out
+    }
+
+    #[test]
+    fn a_paired_sample_is_measured_and_staleness_follows_arrivals() {
+        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        assert!(s.is_stale(t0));
+        let out = push_sample(&mut s, &m, 1_000, t0);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].frame_id, "tracker");
+        assert!(out[0].measurement.knee_error_norm < 1e-12);
+        assert_eq!(s.tick(t0), Some(false));
+        assert!(s.fresh_pelvis(t0).is_some());
+        assert!(s.fresh_measured_foot_w(t0).is_some());
+        let later = t0 + Duration::from_millis(60);
+        assert_eq!(s.tick(later), Some(true));
+        assert_eq!(s.tick(later), None);
+        assert!(s.fresh_pelvis(later).is_none());
+        assert_eq!(s.counts.stale_events, 1);
+        // The tracker restarts with older stamps (a bag played again): pairing restarts.
+        let out = push_sample(&mut s, &m, 500, later);
+        assert_eq!(out.len(), 1);
+        assert_eq!(s.tick(later), Some(false));
+    }
+
+    #[test]
+    fn invalid_poses_are_counted_not_measured() {
+        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let mut out = Vec::new();
+        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
+        let mut bad = arrival(t0, 0.0);
+        bad.orientation = [0.0, 0.0, 0.0, 1.2];
+        s.push(Body::Femur, 1, bad, &m, &mut out);
+        s.push(Body::Tibia, 1, arrival(t0, -0.453), &m, &mut out);
+        assert!(out.is_empty());
+        assert_eq!(s.counts.rejected, 1);
+        assert!(s.counts.last_rejection.contains("femur"));
+        assert!(s.last_invalid);
+    }
+
+    #[test]
+    fn a_partner_that_arrived_too_long_ago_gives_no_sample() {
+        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let late = t0 + Duration::from_millis(100);
+        let mut out = Vec::new();
+        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
+        s.push(Body::Femur, 1, arrival(late, 0.0), &m, &mut out);
+        s.push(Body::Tibia, 1, arrival(late, -0.453), &m, &mut out);
+        assert!(out.is_empty());
+        assert_eq!(s.counts.stale_samples, 1);
+    }
+}

@@ -1,0 +1,97 @@
+"""/robot_description for late joiners; start, stop (SIGINT/SIGTERM) and restart under one harness."""
+
+import signal
+
+import pytest
+
+import legdh_harness as lh
+
+STOP_WITHIN = 3.0  # s from the signal to the exit
+
+
+def expected_urdf(params_file, urdf_of):
+    return urdf_of(params_file).read_text()
+
+
+def test_late_joining_subscriber_gets_robot_description(harness, node_factory, params_file, urdf_of):
+    node_factory(params_file)
+    harness.handshake(outputs=("foot_target", "robot_description"))
+    first = harness.col["robot_description"].wait_for(lambda m: True, 5.0)
+    assert first is not None, "the harness's own transient-local reader got no /robot_description"
+    lh.time.sleep(1.0)  # well after the node published it
+    from std_msgs.msg import String
+
+    late = harness.add_node("legdh_late_joiner")
+    col = lh.Collector()
+    late.create_subscription(String, lh.TOPICS["robot_description"], col, lh.qos(1, transient_local=True))
+    msg = col.wait_for(lambda m: True, 5.0)
+    assert msg is not None, "a late-joining transient-local subscriber got no /robot_description"
+    want = expected_urdf(params_file, urdf_of)
+    assert msg.data.strip() == want.strip(), "/robot_description differs from `leg_dh urdf` of the params"
+    # Pinocchio parses what the node sent and puts the straight foot 0.825 m below the hip.
+    p, _ = lh.Oracle(xml=msg.data).foot({})
+    assert abs(p[2] + 0.825) < 1e-12 and abs(p[0]) < 1e-12 and abs(p[1]) < 1e-12
+    assert len(col) == 1, "transient-local depth 1: one description, not a history"
+
+
+def wait_unmatched(harness, timeout=5.0):
+    return lh.wait_until(lambda: harness.pub["angles"].get_subscription_count() == 0
+                         and harness.sub["foot_target"].get_publisher_count() == 0, timeout)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_start_stop_restart_under_one_harness(harness, node_factory, params_file, sig):
+    node = node_factory(params_file)
+    for run in range(3):
+        if run:
+            node.start()
+        harness.handshake(timeout=15)
+        # The old node's endpoints may still look matched (see test_stopped_node_drops_its_endpoints),
+        # so the handshake alone does not prove the new one is there: retry until answered.
+        answered = None
+        deadline = lh.time.monotonic() + 15
+        k = 0
+        while answered is None and lh.time.monotonic() < deadline:
+            k += 1
+            answered = harness.command({"knee_flexion": 0.001 * k}, stamp=10_000_000_000 + 1000 * run + k,
+                                       timeout=0.2)
+        assert answered is not None, f"run {run}: no foot target within 15 s\n{node.logs()}"
+        rc, took = node.stop(sig, timeout=STOP_WITHIN)
+        assert rc == 0, f"run {run}: exit code {rc} after {signal.Signals(sig).name}\n{node.logs()}"
+        assert took < STOP_WITHIN, f"run {run}: took {took:.2f} s to stop"
+        err = node.stderr_text()
+        bad = [ln for ln in err.splitlines() if "panic" in ln.lower() or " ERROR" in ln or ln.startswith("ERROR")]
+        assert not bad, f"run {run}: error spam on shutdown:\n" + "\n".join(bad[:20])
+        print(f"run {run}: {signal.Signals(sig).name} -> exit 0 in {took * 1000:.0f} ms")
+
+
+def test_node_exits_nonzero_on_an_invalid_params_file(node_factory, tmp_path):
+    bad = lh.write_params(tmp_path / "bad.yaml", "    patient: {femur_length: -1}\n")
+    node = node_factory(bad)
+    try:
+        node.proc.wait(timeout=10)
+    except lh.subprocess.TimeoutExpired:
+        pytest.fail("the node kept running with femur_length -1")
+    assert node.proc.returncode != 0
+    assert "patient.femur_length" in node.stderr_text() + node.stdout_path.read_text()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known node bug (issue 4, open): after a clean exit Fast DDS keeps the node's "
+    "endpoints matched until RustDDS's 50 s participant lease expires; the SEDP/SPDP "
+    "disposes RustDDS queues on drop do not take effect. strict: passing flags the fix.",
+)
+def test_stopped_node_drops_its_endpoints(harness, node_factory, params_file):
+    """After a clean SIGINT the harness sees the node's endpoints go (within 5 s), rather
+    than waiting for the DDS lease to expire."""
+    node = node_factory(params_file)
+    harness.handshake()
+    rc, _ = node.stop(signal.SIGINT)
+    assert rc == 0
+    t0 = lh.time.monotonic()
+    gone = lh.wait_until(lambda: harness.pub["angles"].get_subscription_count() == 0
+                         and harness.sub["foot_target"].get_publisher_count() == 0, 30)
+    took = lh.time.monotonic() - t0
+    print(f"endpoints unmatched {took:.1f} s after the node exited" if gone else "still matched after 30 s")
+    assert gone and took < 5, f"the stopped node's endpoints stayed matched for {took:.1f} s"

@@ -1,0 +1,117 @@
+"""Parameters through rclpy's parameter client (the services `ros2 param` uses)."""
+
+import numpy as np
+import pytest
+
+import legdh_harness as lh
+
+EXPECTED = [
+    "patient.femur_length", "patient.tibia_length", "patient.side", "procedure",
+    "joint_limits.knee_flexion.upper", "joint_limits.knee_flexion.lower",
+    "joint_limits.body_align.lower", "tracking.pairing_tolerance",
+    "max_foot_step", "tracking_timeout", "coupling.apply_to_commands",
+]
+
+
+def result(future, timeout=10.0):
+    assert lh.wait_until(future.done, timeout), "parameter service call timed out"
+    return future.result()
+
+
+@pytest.fixture
+def client(harness, node_factory, params_file):
+    from rclpy.parameter_client import AsyncParameterClient
+
+    node = node_factory(params_file)
+    harness.handshake(outputs=("foot_target", "robot_description"))
+    c = AsyncParameterClient(harness.node, lh.NODE_NAME)
+    assert c.wait_for_services(timeout_sec=10.0), \
+        f"parameter services of /{lh.NODE_NAME} not found: {harness.node.get_service_names_and_types()}"
+    c.node_proc = node
+    return c
+
+
+def get(client, names):
+    from rclpy.parameter import parameter_value_to_python
+
+    r = result(client.get_parameters(names))
+    return [parameter_value_to_python(v) for v in r.values]
+
+
+def test_list_and_get(client):
+    r = result(client.list_parameters([], 0))
+    names = set(r.result.names)
+    missing = [n for n in EXPECTED if n not in names]
+    assert not missing, f"not listed: {missing}; listed: {sorted(names)}"
+    vals = get(client, ["patient.femur_length", "joint_limits.knee_flexion.upper", "max_foot_step",
+                        "tracking_timeout", "coupling.apply_to_commands", "procedure"])
+    assert vals[0] == pytest.approx(0.453, abs=0)
+    assert vals[1] == pytest.approx(2.443460952792061, abs=1e-15)
+    assert vals[2] == pytest.approx(0.020, abs=1e-15)
+    assert vals[3] == pytest.approx(0.050, abs=1e-15)
+    assert vals[4] is False
+    assert vals[5] == "full"
+
+
+def test_valid_set_takes_effect_and_republishes_description(harness, client, tmp_path, urdf_of):
+    from rclpy.parameter import Parameter
+
+    rd = harness.col["robot_description"]
+    assert rd.wait_for(lambda m: True, 5.0) is not None
+    n_rd = len(rd)
+    r = result(client.set_parameters([Parameter("patient.femur_length", value=0.46)]))
+    assert r.results[0].successful, r.results[0].reason
+    assert get(client, ["patient.femur_length"]) == [0.46]
+    # /robot_description republished with the new femur length (Pinocchio reads it).
+    assert rd.wait_count(n_rd + 1, 5.0) > n_rd, "/robot_description not republished"
+    xml = rd.msgs()[-1].data
+    p, _ = lh.Oracle(xml=xml).foot({})
+    assert abs(p[2] + (0.46 + 0.372)) < 1e-12, p
+    want = urdf_of(lh.write_params(tmp_path / "l46.yaml", "    patient: {femur_length: 0.46}\n")).read_text()
+    assert xml.strip() == want.strip(), "republished URDF differs from `leg_dh urdf` with femur 0.46"
+    # The next foot target uses it (7 mm from the straight 0.453 leg: within the step limit).
+    oracle = lh.Oracle(xml=want)
+    values = {"knee_flexion": 0.01}
+    msg = harness.command(values, stamp=20_000_000_000)
+    assert msg is not None
+    p_ref, r_ref = oracle.foot(values)
+    p, rot = lh.pose_arrays(msg)
+    assert np.max(np.abs(p - p_ref)) < 1e-9 and np.max(np.abs(rot - r_ref)) < 1e-9
+
+
+def test_max_foot_step_parameter_is_live(harness, client):
+    from rclpy.parameter import Parameter
+
+    # 0.2 rad hip flexion moves the foot ~165 mm: refused at 20 mm, accepted at 0.2 m.
+    assert harness.command({"hip_flexion": 0.2}, stamp=21_000_000_000, timeout=0.5) is None
+    r = result(client.set_parameters([Parameter("max_foot_step", value=0.2)]))
+    assert r.results[0].successful, r.results[0].reason
+    assert harness.command({"hip_flexion": 0.2}, stamp=21_000_000_001) is not None
+
+
+@pytest.mark.parametrize("name,value,words", [
+    ("patient.femur_length", -1.0, ("femur_length",)),
+    ("patient.tibia_length", 0.0, ("tibia_length",)),
+    ("joint_limits.knee_flexion.upper", -1.0, ("knee_flexion",)),   # excludes the straight leg / inverted
+    ("patient.side", "middle", ("side",)),
+    ("procedure", "no_such_procedure", ("procedure",)),
+    ("max_foot_step", -0.01, ("max_foot_step",)),
+    ("tracking_timeout", 0.0, ("tracking_timeout",)),
+])
+def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(harness, client, name, value, words):
+    from rclpy.parameter import Parameter
+
+    before = get(client, [name])
+    rd_n = len(harness.col["robot_description"])
+    r = result(client.set_parameters([Parameter(name, value=value)]))
+    res = r.results[0]
+    assert not res.successful, f"{name} = {value!r} was accepted"
+    assert res.reason and any(w in res.reason for w in words), f"reason {res.reason!r}"
+    assert get(client, [name]) == before
+    # Nothing changed: the straight-leg neighbour is still answered with the old model.
+    msg = harness.command({"knee_flexion": 0.01}, stamp=22_000_000_000)
+    assert msg is not None
+    p, _ = lh.pose_arrays(msg)
+    assert abs(np.linalg.norm(p) - 0.825) < 1e-4
+    lh.time.sleep(0.2)
+    assert len(harness.col["robot_description"]) == rd_n, "a refused set republished /robot_description"
