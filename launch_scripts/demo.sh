@@ -1,24 +1,34 @@
 #!/usr/bin/env bash
-# The main job on the embedded default patient (right leg, L4 = 0.453 m, L10 = 0.372 m):
-# builds leg_dh, writes the URDF of the default leg, and runs FK over a knee-flexion
-# sweep, printing knee and foot positions (mm, model frame W) for each pose.
+# The main job on the embedded default patient: the node (built-in default patient,
+# right leg, L4 0.453 m, L10 0.372 m, with the synthetic session's calibration) fed by a
+# synthetic tracking session played in real time, printing a live summary of the
+# model-versus-measured error every second. Everything DDS runs inside its own
+# loopback-only network namespace, so simulated foot targets never reach a real network.
+#   DEMO_DURATION=S (default 30) seconds of session; ROS_DOMAIN_ID (default 42).
+# Installs what it needs on a fresh machine (the first run takes a few minutes).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+echo "demo: building leg_dh and setting up the ROS 2 environment (quiet when done)"
 cargo build --release --quiet --bin leg_dh
+./launch_scripts/setup.sh >/dev/null
+./launch_scripts/setup_ros.sh >/dev/null
 bin="$root/target/release/leg_dh"
-mkdir -p out
-"$bin" urdf -o out/leg_9dof.urdf
-echo "URDF of the default leg: out/leg_9dof.urdf"
-echo "knee flexion sweep (hip flexed 30 deg), positions in mm in W (x lateral, y anterior, z superior):"
-python3 - "$bin" <<'PY'
-import json, math, subprocess, sys
-poses = [[0, math.radians(30), 0, 0, math.radians(k), 0, 0, 0, 0, 0] for k in range(0, 121, 20)]
-out = subprocess.run([sys.argv[1], "fk"], input="\n".join(" ".join(map(str, p)) for p in poses) + "\n",
-                     capture_output=True, text=True, check=True).stdout.splitlines()
-print(f"{'flexion':>8} {'knee x':>8} {'knee y':>8} {'knee z':>8} {'foot x':>8} {'foot y':>8} {'foot z':>8}")
-for p, line in zip(poses, out):
-    r = json.loads(line)
-    k, f = r["knee"], r["foot_position"]
-    print(f"{math.degrees(p[4]):7.0f}° " + " ".join(f"{1000*v:8.1f}" for v in k + f))
-PY
+dir=out/demo
+mkdir -p "$dir"
+"$bin" simulate --out "$dir/session.mcap" --duration "${DEMO_DURATION:-30}"
+export LEG_DH_BIN="$bin" DEMO_DIR="$dir" ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+exec ./launch_scripts/netns.sh -- bash -c '
+  set -u
+  . launch_scripts/env.sh
+  "$LEG_DH_BIN" node --ros-args --params-file "$DEMO_DIR/session.yaml" 2>"$DEMO_DIR/node.log" &
+  node=$!
+  python3 tests/harness/bag_player.py "$DEMO_DIR/session.mcap" >"$DEMO_DIR/player.json" &
+  player=$!
+  trap "kill $player 2>/dev/null; kill -INT $node 2>/dev/null; wait $node 2>/dev/null" EXIT
+  python3 launch_scripts/demo_summary.py --until-pid "$player"
+  rc=$?
+  wait "$player" || rc=1
+  echo "player: $(cat "$DEMO_DIR/player.json")"
+  exit $rc
+'
