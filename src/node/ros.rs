@@ -30,9 +30,6 @@ pub const COMMAND_DEPTH: usize = 1000;
 pub const TRACKING_DEPTH: usize = 100;
 /// Depth of the other outputs (diagnostics).
 pub const OUTPUT_DEPTH: usize = 10;
-/// Time for RustDDS to send endpoint and participant disposes before it is torn down.
-const SHUTDOWN_FLUSH: Duration = Duration::from_millis(150);
-
 /// How often staleness is checked: WARN within 100 ms of the tracker stopping needs
 /// timeout (50 ms) + this + publishing.
 pub const STALENESS_TICK: Duration = Duration::from_millis(20);
@@ -372,13 +369,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     }
     drop(out);
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
-    // Dropping an endpoint only queues its SEDP dispose; RustDDS's event loop sends it.
-    // Dropping the participant right away stops that loop within a millisecond, the
-    // disposes never leave, and peers keep the endpoints matched until the 50 s lease
-    // runs out (measured with rclpy). Give discovery a moment to send them.
-    tokio::time::sleep(SHUTDOWN_FLUSH).await;
     drop(node);
-    tokio::time::sleep(SHUTDOWN_FLUSH).await;
     drop(context);
     Ok(())
 }
