@@ -217,9 +217,14 @@ impl Core {
             .collect()
     }
 
-    /// Periodic check: `Some(stale)` when tracking went stale or fresh again.
+    /// Staleness check: `Some(stale)` when tracking went stale or fresh again.
     pub fn tick(&mut self, now: Instant) -> Option<bool> {
         self.tracking.tick(now)
+    }
+
+    /// When [`tick`](Self::tick) must run next without a new pose (`None`: no need).
+    pub fn next_tick(&self, now: Instant) -> Option<Instant> {
+        self.tracking.next_check(now)
     }
 
     pub fn diagnostics(&self, now: Instant) -> DiagnosticArray {

@@ -30,9 +30,6 @@ pub const COMMAND_DEPTH: usize = 1000;
 pub const TRACKING_DEPTH: usize = 100;
 /// Depth of the other outputs (diagnostics).
 pub const OUTPUT_DEPTH: usize = 10;
-/// How often staleness is checked: WARN within 100 ms of the tracker stopping needs
-/// timeout (50 ms) + this + publishing.
-pub const STALENESS_TICK: Duration = Duration::from_millis(20);
 
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -106,8 +103,9 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
         );
     }
     let settings = params::load(&texts, &ros_args.params)?;
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+    // One thread: the event loop and the spinner share it, so a message costs one wake-up
+    // of this thread (from RustDDS's own) rather than a hand-off between runtime threads.
+    let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .map_err(|e| NodeError::Ros(format!("tokio runtime: {e}")))?;
@@ -277,8 +275,10 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         let mut pelvis = pin!(pelvis_sub.async_stream());
         let mut femur = pin!(femur_sub.async_stream());
         let mut tibia = pin!(tibia_sub.async_stream());
-        let mut staleness = tokio::time::interval(STALENESS_TICK);
-        staleness.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        // Staleness is checked after every pose and, without poses, when the core says a
+        // body will go stale (no polling: a running tracker costs no timer wake-ups).
+        let far = || tokio::time::Instant::now() + Duration::from_secs(3600);
+        let mut staleness = pin!(tokio::time::sleep_until(far()));
         let period = |s: &Settings| Duration::from_secs_f64(s.node.diagnostics_period);
         let mut diag_timer = tokio::time::interval(period(core.settings()));
 
@@ -307,6 +307,27 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 publish(&out.joint_states, "joint_states", joints);
             }
         };
+        let check_staleness = |node: &Node, out: &Outputs, core: &mut Core| {
+            let now = Instant::now();
+            if let Some(stale) = core.tick(now) {
+                if stale {
+                    tracing::warn!("tracking stale");
+                    rosout!(
+                        *node,
+                        ros2_client::ros2::LogLevel::Warn,
+                        "tracking stale: no pose within tracking_timeout"
+                    );
+                } else {
+                    tracing::info!("tracking fresh");
+                }
+                publish(&out.diagnostics, "/diagnostics", core.diagnostics(now));
+            }
+            let now = Instant::now();
+            match core.next_tick(now) {
+                Some(due) => tokio::time::Instant::now() + due.saturating_duration_since(now),
+                None => far(),
+            }
+        };
 
         loop {
             tokio::select! {
@@ -326,20 +347,19 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                     },
                     Err(e) => tracing::warn!("desired_joint_states: unreadable message: {e:?}"),
                 },
-                Some(r) = pelvis.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Pelvis, msg) },
-                Some(r) = femur.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Femur, msg) },
-                Some(r) = tibia.next() => if let Ok((msg, _)) = r { on_pose(&mut core, &out, Body::Tibia, msg) },
-                _ = staleness.tick() => {
-                    if let Some(stale) = core.tick(Instant::now()) {
-                        if stale {
-                            tracing::warn!("tracking stale");
-                            rosout!(node, ros2_client::ros2::LogLevel::Warn, "tracking stale: no pose within tracking_timeout");
-                        } else {
-                            tracing::info!("tracking fresh");
-                        }
-                        publish(&out.diagnostics, "/diagnostics", core.diagnostics(Instant::now()));
-                    }
+                Some(r) = pelvis.next() => if let Ok((msg, _)) = r {
+                    on_pose(&mut core, &out, Body::Pelvis, msg);
+                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
                 },
+                Some(r) = femur.next() => if let Ok((msg, _)) = r {
+                    on_pose(&mut core, &out, Body::Femur, msg);
+                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                },
+                Some(r) = tibia.next() => if let Ok((msg, _)) = r {
+                    on_pose(&mut core, &out, Body::Tibia, msg);
+                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                },
+                _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => publish(&out.diagnostics, "/diagnostics", core.diagnostics(Instant::now())),
                 Some(settings) = rx.recv() => {
                     let new_period = period(&settings);
@@ -350,6 +370,8 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                             if new_period != old_period {
                                 diag_timer = tokio::time::interval(new_period);
                             }
+                            // tracking_timeout may have changed.
+                            staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
                         }
                         // Cannot happen: the parameter services validated the same settings.
                         Err(e) => tracing::error!("parameter change not applied: {e}"),

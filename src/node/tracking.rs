@@ -123,7 +123,24 @@ impl TrackingState {
             .map(|(f, _)| f)
     }
 
-    /// Called periodically: returns `Some(stale)` when the stale/fresh state changed.
+    /// When [`tick`](Self::tick) next has work: the instant the first fresh body goes
+    /// stale; while stale with poses queued for a partner, one timeout later (to drop
+    /// them); otherwise never (a pose's arrival is followed by a `tick` anyway). The node
+    /// sleeps until then instead of polling, so a running tracker costs no timer wake-ups
+    /// and a stopped one is reported stale exactly `tracking_timeout` after its last pose.
+    pub fn next_check(&self, now: Instant) -> Option<Instant> {
+        if !self.is_stale(now) {
+            let oldest = self.last_arrival.iter().flatten().min()?;
+            Some(*oldest + self.timeout + Duration::from_micros(1))
+        } else if self.pairer.pending() > 0 {
+            Some(now + self.timeout.max(Duration::from_millis(1)))
+        } else {
+            None
+        }
+    }
+
+    /// Called after every pose and at [`next_check`](Self::next_check): returns
+    /// `Some(stale)` when the stale/fresh state changed.
     /// While stale, poses waiting for a partner that can no longer come are dropped, so
     /// a stopped body cannot make the queues grow.
     pub fn tick(&mut self, now: Instant) -> Option<bool> {
@@ -269,6 +286,32 @@ mod tests {
         let out = push_sample(&mut s, &m, 500, later);
         assert_eq!(out.len(), 1);
         assert_eq!(s.tick(later), Some(false));
+    }
+
+    #[test]
+    fn the_next_check_is_when_the_oldest_body_goes_stale() {
+        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        // Never seen: stale, nothing queued, nothing to wait for.
+        assert_eq!(s.next_check(t0), None);
+        // A lone pelvis pose waits for partners: while stale, check again to drop it.
+        let mut out = Vec::new();
+        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
+        assert_eq!(s.next_check(t0), Some(t0 + Duration::from_millis(50)));
+        // All three fresh, the pelvis 10 ms older than the others: it goes stale first,
+        // just after 50 ms, and at that instant (not a microsecond before) tick says so.
+        let t1 = t0 + Duration::from_millis(10);
+        s.push(Body::Femur, 1, arrival(t1, 0.0), &m, &mut out);
+        s.push(Body::Tibia, 1, arrival(t1, -0.453), &m, &mut out);
+        assert_eq!(s.tick(t1), Some(false));
+        let due = s.next_check(t1).unwrap();
+        assert_eq!(
+            due,
+            t0 + Duration::from_millis(50) + Duration::from_micros(1)
+        );
+        assert_eq!(s.tick(due - Duration::from_micros(1)), None);
+        assert_eq!(s.tick(due), Some(true));
     }
 
     #[test]

@@ -23,6 +23,8 @@ lh = bl.lh
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--load", choices=("both", "commands", "tracking"), default="both",
+                    help="what runs at 120 Hz during the measurement")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_resources")
@@ -48,15 +50,24 @@ def main():
         time.sleep(args.seconds / 2)
         idle1 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        player = subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"), str(bag)],
+        player = subprocess.Popen(["sleep", "1000"]) if args.load == "commands" else subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"), str(bag)],
                                   stdout=subprocess.DEVNULL, env=env)
         bl._children.append(player)
         # Closed loop: each command is the latest measured angles (clamped into the limits),
         # so it stays within max_foot_step of the measured foot.
-        assert h.col["model_error"].wait_count(1, 10.0) >= 1, "no model_error from the player"
+        if args.load != "commands":
+            assert h.col["model_error"].wait_count(1, 10.0) >= 1, "no model_error from the player"
         n = int(args.seconds * 120)
         l0 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
         for i in bl.paced(n, 120.0):
+            if args.load == "tracking":
+                continue
+            if args.load == "commands":
+                # No tracking: the step limit starts from the straight leg; a smooth path.
+                m = h.angles_msg(bl.trajectory(i), stamp=(1000 + i) * 1_000_000_000)
+                h.pub["angles"].publish(m)
+                echo_pub.publish(m)
+                continue
             a = h.col["model_error"].msgs(len(h.col["model_error"]) - 1)[0].measured_angles
             c = {j: min(max(getattr(a, j), limits[j]["lower"] + 1e-6), limits[j]["upper"] - 1e-6) for j in lh.JOINTS}
             m = h.angles_msg(c, stamp=(1000 + i) * 1_000_000_000)
