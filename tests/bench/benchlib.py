@@ -94,7 +94,12 @@ def trajectory(i, rate=120.0):
 
 
 def paced(count, rate):
-    """Yields (i, due perf_counter) at `rate` Hz: sleep until ~1 ms before, then spin."""
+    """Yields i at `rate` Hz: sleep until ~1 ms before, then yield the GIL until due.
+
+    The last millisecond must not be a bare busy-wait: it would hold the GIL, and the
+    executor thread receiving the previous answer would wait for Python's switch interval
+    (5 ms), which is then measured as the node's latency.
+    """
     period = 1.0 / rate
     start = time.perf_counter() + 0.01
     for i in range(count):
@@ -103,7 +108,7 @@ def paced(count, rate):
         if left > 0.001:
             time.sleep(left - 0.001)
         while time.perf_counter() < due:
-            pass
+            time.sleep(0)
         yield i
 
 

@@ -171,16 +171,23 @@ def qos(depth=10, reliable=True, transient_local=False):
 
 
 class Collector:
-    """Messages of one topic with their receive time (time.perf_counter_ns), thread-safe."""
+    """Messages of one topic with their receive time (time.perf_counter_ns), thread-safe.
+
+    `arrivals` keeps, per message, the time its DDS reader received it (the rmw's
+    `received_timestamp`, system clock ns): when the answer reached this process, before
+    the Python executor got to it.
+    """
 
     def __init__(self):
         self.items = []  # (recv_ns, msg)
+        self.arrivals = []  # (received_timestamp, source_timestamp), time.time_ns clock
         self.cond = threading.Condition()
 
-    def __call__(self, msg):
+    def __call__(self, msg, info):
         t = time.perf_counter_ns()
         with self.cond:
             self.items.append((t, msg))
+            self.arrivals.append((info["received_timestamp"], info["source_timestamp"]))
             self.cond.notify_all()
 
     def __len__(self):
@@ -195,9 +202,15 @@ class Collector:
         with self.cond:
             return list(self.items[start:])
 
+    def snapshot_arrivals(self, start=0):
+        """(recv perf_counter_ns, (DDS received, source timestamp) ns, msg) from `start` on."""
+        with self.cond:
+            return [(t, a, m) for (t, m), a in zip(self.items[start:], self.arrivals[start:])]
+
     def clear(self):
         with self.cond:
             self.items.clear()
+            self.arrivals.clear()
 
     def wait_for(self, pred, timeout, start=0):
         """First message (index >= start) with pred(msg) true, or None after `timeout` s."""
