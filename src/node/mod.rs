@@ -11,6 +11,7 @@ pub mod args;
 pub mod commands;
 pub mod core;
 pub mod diagnostics;
+pub mod goodbye;
 pub mod messages;
 pub mod params;
 pub mod ros;

@@ -389,9 +389,15 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         Ok(Err(e)) => tracing::debug!("spinner task: {e}"),
         Err(_) => tracing::debug!("spinner did not stop within 2 s"),
     }
+    use ros2_client::dds::rustdds::RTPSEntity;
+    let participant = context.domain_participant();
+    let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
+    drop(participant);
     drop(out);
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
     drop(node);
     drop(context);
+    // After the participant has stopped, so nothing re-announces it.
+    super::goodbye::send(domain, participant_id, guid);
     Ok(())
 }

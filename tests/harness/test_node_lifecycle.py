@@ -76,15 +76,10 @@ def test_node_exits_nonzero_on_an_invalid_params_file(node_factory, tmp_path):
     assert "patient.femur_length" in node.stderr_text() + node.stdout_path.read_text()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known node bug (issue 4, open): after a clean exit Fast DDS keeps the node's "
-    "endpoints matched until RustDDS's 50 s participant lease expires; the SEDP/SPDP "
-    "disposes RustDDS queues on drop do not take effect. strict: passing flags the fix.",
-)
 def test_stopped_node_drops_its_endpoints(harness, node_factory, params_file):
-    """After a clean SIGINT the harness sees the node's endpoints go (within 5 s), rather
-    than waiting for the DDS lease to expire."""
+    """After a clean SIGINT the harness sees the node's endpoints go (within 2 s), rather
+    than waiting for the DDS lease (50 s) to expire: Fast DDS ignores RustDDS's own
+    disposes, so the node sends a participant dispose Fast DDS reads (src/node/goodbye.rs)."""
     node = node_factory(params_file)
     harness.handshake()
     rc, _ = node.stop(signal.SIGINT)
@@ -94,4 +89,4 @@ def test_stopped_node_drops_its_endpoints(harness, node_factory, params_file):
                          and harness.sub["foot_target"].get_publisher_count() == 0, 30)
     took = lh.time.monotonic() - t0
     print(f"endpoints unmatched {took:.1f} s after the node exited" if gone else "still matched after 30 s")
-    assert gone and took < 5, f"the stopped node's endpoints stayed matched for {took:.1f} s"
+    assert gone and took < 2, f"the stopped node's endpoints stayed matched for {took:.1f} s"
