@@ -13,6 +13,7 @@ pub mod core;
 pub mod diagnostics;
 pub mod goodbye;
 pub mod messages;
+pub mod param_gate;
 pub mod params;
 pub mod ros;
 pub mod tracking;

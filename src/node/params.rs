@@ -98,6 +98,7 @@ const MAX_FOOT_STEP: &str = "max_foot_step";
 const TRACKING_TIMEOUT: &str = "tracking_timeout";
 const APPLY_COUPLING: &str = "coupling.apply_to_commands";
 const DIAGNOSTICS_PERIOD: &str = "diagnostics_period";
+const USE_SIM_TIME: &str = "use_sim_time";
 
 fn is_node_key(key: &str) -> bool {
     TOPIC_KEYS.contains(&key)
@@ -295,7 +296,27 @@ pub fn load(files: &[String], overrides: &[(String, String)]) -> Result<Settings
             .map_err(|e| invalid(key, format!("cannot parse value '{text}': {e}")))?;
         flat.insert(key.clone(), value);
     }
+    sim_time(&mut flat)?;
     build_from_yaml(&flat)
+}
+
+/// `use_sim_time` (ros2-client's own parameter, so never in our map): `false`, as launch
+/// files often write it, is what the node does anyway; `true` is refused, because
+/// nothing in leg_dh runs on ROS time (outputs carry their input's stamp, staleness is
+/// arrival time on a monotonic clock) and ros2-client's own sim clock subscribes
+/// `/clock` with the wrong type, so its stamps would stay at zero.
+fn sim_time(flat: &mut BTreeMap<String, Value>) -> Result<(), ParamError> {
+    match flat.remove(USE_SIM_TIME) {
+        None | Some(Value::Bool(false)) => Ok(()),
+        Some(v) => Err(invalid(
+            USE_SIM_TIME,
+            format!(
+                "{} is not supported: leg_dh stamps outputs with their input's stamp and judges \
+                 staleness by arrival time, so it needs no ROS clock; leave it false",
+                show(&v)
+            ),
+        )),
+    }
 }
 
 /// The full parameter map of validated settings, every key with its ROS 2 type.
@@ -429,6 +450,19 @@ mod tests {
 
     fn default_settings() -> Settings {
         load(&[crate::config::DEFAULT_YAML.to_owned()], &[]).unwrap()
+    }
+
+    #[test]
+    fn use_sim_time_false_is_accepted_and_true_refused_with_the_reason() {
+        let file = "leg_dh:\n  ros__parameters:\n    use_sim_time: false\n".to_owned();
+        assert_eq!(load(&[file], &[]).unwrap(), default_settings());
+        let e = load(&[], &[("use_sim_time".into(), "true".into())])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("use_sim_time") && e.contains("not supported"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -19,6 +19,7 @@ use super::core::Core;
 use super::messages::{
     DiagnosticArray, JointState, LegJointAngles, ModelError, MsgFields, PoseStamped, StringMsg,
 };
+use super::param_gate::ParamGate;
 use super::params::{self, Params, Settings};
 use crate::measure::Body;
 
@@ -128,7 +129,7 @@ fn publish<M: Serialize + std::fmt::Debug>(p: &Publisher<M>, what: &str, m: M) {
 
 fn parameter_options(
     declared: &Params,
-    shared: Arc<Mutex<Params>>,
+    gate: Arc<Mutex<ParamGate>>,
     tx: mpsc::UnboundedSender<Settings>,
 ) -> NodeOptions {
     let mut options = NodeOptions::new()
@@ -137,26 +138,27 @@ fn parameter_options(
     for (name, value) in declared {
         options = options.declare_parameter(name, value.clone());
     }
-    let validate_state = Arc::clone(&shared);
+    let validate_gate = Arc::clone(&gate);
     options
         .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
-            let current = validate_state
+            validate_gate
                 .lock()
-                .map_err(|_| "parameter state unavailable".to_owned())?;
-            params::check_set(&current, name, value).map(|_| ())
+                .map_err(|_| "parameter state unavailable".to_owned())?
+                .validate(name, value)
         }))
         .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
-            let mut current = shared
+            let settings = gate
                 .lock()
-                .map_err(|_| "parameter state unavailable".to_owned())?;
-            if current.get(name) == Some(value) {
-                return Ok(()); // the initial declaration, or a set to the same value
+                .map_err(|_| "parameter state unavailable".to_owned())?
+                .apply(name, value)?;
+            match settings {
+                None => Ok(()),
+                Some(settings) => {
+                    tracing::info!("parameter {name} set to {value:?}");
+                    tx.send(settings)
+                        .map_err(|_| "the node is shutting down".to_owned())
+                }
             }
-            let settings = params::check_set(&current, name, value)?;
-            current.insert(name.to_owned(), value.clone());
-            tracing::info!("parameter {name} set to {value:?}");
-            tx.send(settings)
-                .map_err(|_| "the node is shutting down".to_owned())
         }))
 }
 
@@ -166,7 +168,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
             .map_err(ros("creating the DDS participant"))?;
     let declared = params::declared(&settings)?;
-    let shared = Arc::new(Mutex::new(declared.clone()));
+    let gate = Arc::new(Mutex::new(ParamGate::new(declared.clone())));
     let (tx, mut rx) = mpsc::unbounded_channel::<Settings>();
     let node_name = NodeName::new(
         ros_args.namespace.as_deref().unwrap_or("/"),
@@ -177,7 +179,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     )
     .map_err(ros("node name"))?;
     let mut node: Node = context
-        .new_node(node_name, parameter_options(&declared, shared, tx))
+        .new_node(node_name, parameter_options(&declared, gate, tx))
         .map_err(ros("creating the node"))?;
 
     let mut core = Core::new(settings)?;

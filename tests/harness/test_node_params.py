@@ -115,3 +115,37 @@ def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(harness, clien
     assert abs(np.linalg.norm(p) - 0.825) < 1e-4
     lh.time.sleep(0.2)
     assert len(harness.col["robot_description"]) == rd_n, "a refused set republished /robot_description"
+
+
+def test_atomic_set_valid_only_as_a_whole_is_accepted_whole(client):
+    """A fourth coupling knot needs both arrays at once: alone, either is refused (their
+    lengths differ); in one SetParametersAtomically request both take effect."""
+    from rclpy.parameter import Parameter
+
+    flex, slide = [0.0, 1.0, 1.5, 2.0], [0.0, 0.01, 0.014, 0.02]
+    before = get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])
+    alone = result(client.set_parameters([Parameter("coupling.flexion_knots", value=flex)])).results[0]
+    assert not alone.successful and "same length" in alone.reason, alone.reason
+    assert [list(v) for v in get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])] == \
+        [list(v) for v in before]
+    r = result(client.set_parameters_atomically([Parameter("coupling.flexion_knots", value=flex),
+                                                 Parameter("coupling.sliding_knots", value=slide)]))
+    assert r.result.successful, r.result.reason
+    got = get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])
+    assert [list(v) for v in got] == [flex, slide]
+
+
+def test_atomic_set_with_a_bad_member_changes_nothing(harness, client):
+    """One invalid member refuses the whole request: the valid member is not applied
+    either (the step limit stays 20 mm: a 15 mm step is still accepted)."""
+    from rclpy.parameter import Parameter
+
+    before = get(client, ["max_foot_step", "joint_limits.knee_flexion.upper"])
+    r = result(client.set_parameters_atomically([Parameter("max_foot_step", value=0.005),
+                                                 Parameter("joint_limits.knee_flexion.upper", value=-1.0)]))
+    assert not r.result.successful
+    assert "knee_flexion" in r.result.reason, r.result.reason
+    assert get(client, ["max_foot_step", "joint_limits.knee_flexion.upper"]) == before
+    # Straight leg -> hip flexion 0.018 rad moves the foot 0.825 m * 0.018 = 14.9 mm.
+    msg = harness.command({"hip_flexion": 0.018}, stamp=23_000_000_000)
+    assert msg is not None, "a 15 mm step was refused: max_foot_step changed"
