@@ -22,18 +22,23 @@ def burst(h, pub, col, n, stamp_base, settle):
     msgs = [h.angles_msg({"knee_flexion": 0.3 * k / n, "hip_flexion": 0.05 * k / n},
                          stamp=(stamp_base + k) * 1_000_000_000) for k in range(n)]
     t0 = time.perf_counter_ns()
+    w0 = time.time_ns()
     for m in msgs:
         pub.publish(m)
     t_pub = time.perf_counter_ns()
     col.wait_count(start + n, settle)
-    items = col.snapshot(start)
+    items = col.snapshot_arrivals(start)
     want = {lh.stamp_ns(m.header.stamp) for m in msgs}
-    got = [(t, lh.stamp_ns(m.header.stamp)) for t, m in items if lh.stamp_ns(m.header.stamp) in want]
-    answered = len({s for _, s in got})
-    t_last = max((t for t, _ in got), default=t0)
+    got = [(t, a[0], lh.stamp_ns(m.header.stamp)) for t, a, m in items if lh.stamp_ns(m.header.stamp) in want]
+    answered = len({s for _, _, s in got})
+    t_last = max((t for t, _, _ in got), default=t0)
+    # The harness's Python executor takes ~0.5 ms a message, so the callback times are
+    # its pace; the DDS arrival of the last answer is the implementation's.
+    a_last = max((a for _, a, _ in got), default=w0)
     return {"sent": n, "answered": answered, "publish_s": (t_pub - t0) / 1e9,
-            "last_answer_s": (t_last - t0) / 1e9,
-            "msgs_per_s": answered / ((t_last - t0) / 1e9) if answered else 0.0}
+            "last_answer_s": (t_last - t0) / 1e9, "last_arrival_s": (a_last - w0) / 1e9,
+            "msgs_per_s": answered / ((t_last - t0) / 1e9) if answered else 0.0,
+            "msgs_per_s_at_arrival": answered / ((a_last - w0) / 1e9) if answered else 0.0}
 
 
 def main():
@@ -75,15 +80,19 @@ def main():
                 res = burst(h, p, c, args.count, base + r * 10_000, settle=10.0)
                 out["impl"][name].append(res)
                 print(f"burst {r + 1} {name:>10}: {res['answered']}/{res['sent']} answered,"
-                      f" {res['msgs_per_s']:.0f} msg/s", flush=True)
+                      f" {res['msgs_per_s']:.0f} msg/s at the callback,"
+                      f" {res['msgs_per_s_at_arrival']:.0f} msg/s at DDS arrival", flush=True)
         rows = []
         for name, runs in out["impl"].items():
             rows.append([name, args.count, min(x["answered"] for x in runs),
                          f"{bl.median([x['msgs_per_s'] for x in runs]):.0f}",
+                         f"{bl.median([x['msgs_per_s_at_arrival'] for x in runs]):.0f}",
                          f"{bl.median([x['publish_s'] for x in runs]) * 1e3:.1f}",
-                         f"{bl.median([x['last_answer_s'] for x in runs]) * 1e3:.1f}"])
+                         f"{bl.median([x['last_answer_s'] for x in runs]) * 1e3:.1f}",
+                         f"{bl.median([x['last_arrival_s'] for x in runs]) * 1e3:.1f}"])
         print()
-        bl.table(rows, ["impl", "burst", "min answered", "median msg/s", "publish ms", "last answer ms"])
+        bl.table(rows, ["impl", "burst", "min answered", "msg/s (callback)", "msg/s (arrival)", "publish ms",
+                        "last callback ms", "last arrival ms"])
         bl.write_json(args.json or workdir / "burst.json", out)
         return 0 if all(x["answered"] == args.count for x in out["impl"]["leg_dh"]) else 1
     finally:

@@ -25,6 +25,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--load", choices=("both", "commands", "tracking"), default="both",
                     help="what runs at 120 Hz during the measurement")
+    ap.add_argument("--joint-states", action="store_true",
+                    help="also subscribe /leg/joint_states (as robot_state_publisher would)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_resources")
@@ -40,7 +42,7 @@ def main():
     limits = yaml.safe_load(open(lh.ROOT / "config" / "default.yaml"))["leg_dh"]["ros__parameters"]["joint_limits"]
     node = bl.start_node(domain, workdir, params=bag.with_suffix(".yaml"), name="res")
     echo = bl.start_echo(domain)
-    h = lh.Harness(domain, collect=("foot_target", "model_error"))
+    h = lh.Harness(domain, collect=("foot_target", "model_error") + (("joint_states",) if args.joint_states else ()))
     try:
         echo_pub = h.node.create_publisher(LegJointAngles, "/echo/desired_joint_angles", lh.qos(100))
         h.handshake(inputs=("angles", "pelvis", "femur", "tibia"), outputs=("foot_target", "model_error"))
