@@ -9,6 +9,7 @@ pub mod cli;
 pub mod config;
 pub mod measure;
 pub mod model;
+pub mod msgs;
 pub mod node;
 pub mod replay;
 pub mod sim;

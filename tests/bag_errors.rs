@@ -23,11 +23,11 @@ fn tracking() -> TrackingTopics {
 }
 
 fn pose(i: i64) -> PoseStamped {
-    PoseStamped {
-        header: Header::from_nanos(i, "tracking"),
-        position: [i as f64, 0.0, 0.0],
-        orientation: [0.0, 0.0, 0.0, 1.0],
-    }
+    PoseStamped::new(
+        Header::from_nanos(i, "tracking"),
+        [i as f64, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    )
 }
 
 /// Enough messages for several 1 MiB chunks.
@@ -185,7 +185,7 @@ fn raw_bag_with(
 #[test]
 fn wrong_encodings_and_undecodable_messages_name_the_topic() {
     let dir = tmp("enc");
-    let good_payload = leg_dh::bag::RosMessage::to_cdr(&pose(1));
+    let good_payload = leg_dh::msgs::to_cdr(&pose(1)).unwrap();
 
     let path = dir.join("json.mcap");
     raw_bag(&path, "ros2msg", "json", &good_payload);
@@ -248,7 +248,7 @@ fn not_a_bag() {
 #[test]
 fn unchunked_and_unsummarised_bags_read() {
     let dir = tmp("fastwrite");
-    let payload = leg_dh::bag::RosMessage::to_cdr(&pose(3));
+    let payload = leg_dh::msgs::to_cdr(&pose(3)).unwrap();
     let fast = mcap::WriteOptions::new()
         .use_chunks(false)
         .emit_message_indexes(false)

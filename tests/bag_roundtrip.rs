@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use leg_dh::bag::{
     read_topic, read_tracking, topics, BagWriter, Header, JointState, PointStamped, PoseStamped,
-    RosMessage, TrackingTopics,
+    TrackingTopics,
 };
+use leg_dh::msgs::{from_cdr, to_cdr, Definition, Point};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("leg_dh_bag_{}_{name}", std::process::id()));
@@ -17,11 +18,11 @@ fn tmp(name: &str) -> PathBuf {
 
 fn pose(i: u64, frame: &str) -> PoseStamped {
     let x = i as f64;
-    PoseStamped {
-        header: Header::from_nanos(1_700_000_000_000_000_000 + i as i64 * 8_333_333, frame),
-        position: [x, -x * 0.5, 1e-3 * x],
-        orientation: [0.1, 0.2, 0.3, (1.0f64 - 0.14).sqrt()],
-    }
+    PoseStamped::new(
+        Header::from_nanos(1_700_000_000_000_000_000 + i as i64 * 8_333_333, frame),
+        [x, -x * 0.5, 1e-3 * x],
+        [0.1, 0.2, 0.3, (1.0f64 - 0.14).sqrt()],
+    )
 }
 
 fn topics_default() -> TrackingTopics {
@@ -57,7 +58,11 @@ fn write_bag(path: &Path, t0: u64, n: u64) {
         w.write(js, log, &j).unwrap();
         let point = PointStamped {
             header: pose(i, "tracking").header,
-            point: [1.0, 2.0, i as f64],
+            point: Point {
+                x: 1.0,
+                y: 2.0,
+                z: i as f64,
+            },
         };
         w.write(k, log, &point).unwrap();
     }
@@ -80,15 +85,16 @@ fn file_round_trips() {
         assert_eq!(p.log_time_ns, 1_000 + i as u64);
         assert_eq!(p.stamp_ns, want.header.stamp_ns());
         assert_eq!(p.frame_id, "tracking");
-        assert_eq!(p.position, want.position);
-        assert_eq!(p.orientation, want.orientation);
+        assert_eq!(p.position, want.position());
+        assert_eq!(p.orientation, want.orientation());
     }
     let js = read_topic::<JointState>(&path, "/ground_truth/joint_states").unwrap();
     assert_eq!(js.len(), 500);
     assert_eq!(js[7].message.position, vec![7.0, -7.0]);
     assert_eq!(js[7].message.header.frame_id, "leg");
     let knee = read_topic::<PointStamped>(&path, "/ground_truth/knee").unwrap();
-    assert_eq!(knee[499].message.point, [1.0, 2.0, 499.0]);
+    let k = knee[499].message.point;
+    assert_eq!([k.x, k.y, k.z], [1.0, 2.0, 499.0]);
 
     // A topic asked for twice comes back twice.
     let twice = leg_dh::bag::read_topics::<PointStamped>(
@@ -153,7 +159,7 @@ fn rosbag2_directory_reads_every_file_in_order() {
         .tibia
         .windows(2)
         .all(|w| w[0].log_time_ns < w[1].log_time_ns));
-    assert_eq!(s.tibia[149].position, pose(151, "").position);
+    assert_eq!(s.tibia[149].position, pose(151, "").position());
     let info = topics(&bag).unwrap();
     let pelvis = info.iter().find(|t| t.topic == "/tracking/pelvis").unwrap();
     assert_eq!(pelvis.message_count, Some(150));
@@ -166,15 +172,11 @@ fn rosbag2_directory_reads_every_file_in_order() {
 
 #[test]
 fn pose_stamped_cdr_is_the_ros2_layout() {
-    let m = PoseStamped {
-        header: Header {
-            stamp_sec: 1_700_000_000,
-            stamp_nanosec: 123_456_789,
-            frame_id: "tracking".into(),
-        },
-        position: [1.0, 2.0, 3.0],
-        orientation: [0.0, 0.0, 0.0, 1.0],
-    };
+    let m = PoseStamped::new(
+        Header::from_nanos(1_700_000_000_123_456_789, "tracking"),
+        [1.0, 2.0, 3.0],
+        [0.0, 0.0, 0.0, 1.0],
+    );
     let mut want = vec![0x00, 0x01, 0x00, 0x00];
     want.extend_from_slice(&1_700_000_000i32.to_le_bytes()); // body offset 0
     want.extend_from_slice(&123_456_789u32.to_le_bytes()); // 4
@@ -184,8 +186,8 @@ fn pose_stamped_cdr_is_the_ros2_layout() {
     for v in [1.0f64, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0] {
         want.extend_from_slice(&v.to_le_bytes());
     }
-    assert_eq!(m.to_cdr(), want);
-    assert_eq!(PoseStamped::from_cdr(&want).unwrap(), m);
+    assert_eq!(to_cdr(&m).unwrap(), want);
+    assert_eq!(from_cdr::<PoseStamped>(&want).unwrap(), m);
 
     // A 2-character frame: string ends at body offset 15, one pad byte to 16.
     let m2 = PoseStamped {
@@ -195,7 +197,7 @@ fn pose_stamped_cdr_is_the_ros2_layout() {
         },
         ..m.clone()
     };
-    let b = m2.to_cdr();
+    let b = to_cdr(&m2).unwrap();
     assert_eq!(&b[12..16], &3u32.to_le_bytes());
     assert_eq!(&b[16..20], b"ab\0\0");
     assert_eq!(&b[20..28], &1.0f64.to_le_bytes());

@@ -1,6 +1,6 @@
 //! Errors of bag reading and writing. Each names the file or the topic it is about.
 
-use super::cdr::CdrError;
+use crate::msgs::CdrError;
 
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {

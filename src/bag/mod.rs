@@ -1,17 +1,16 @@
-//! ROS 2 bags in MCAP: the message structs and their CDR ([`messages`], [`cdr`]; no MCAP
-//! in them, so a ROS node can reuse them), writing ([`BagWriter`]) and reading
-//! ([`read_topic`], [`read_tracking`]) `.mcap` files and rosbag2 directories.
+//! ROS 2 bags in MCAP: writing ([`BagWriter`]) and reading ([`read_topic`],
+//! [`read_tracking`]) `.mcap` files and rosbag2 directories. The messages and their CDR
+//! are [`crate::msgs`], shared with the node.
 
-pub mod cdr;
 mod error;
-pub mod messages;
 pub mod read;
 mod tracking;
 mod write;
 
-pub use cdr::CdrError;
+pub use crate::msgs::{
+    CdrError, Definition, Header, JointState, PointStamped, PoseStamped, RosMessage,
+};
 pub use error::BagError;
-pub use messages::{Header, JointState, PointStamped, PoseStamped, RosMessage};
 pub use read::{bag_files, read_topic, read_topics, topics, Stamped, TopicInfo};
 pub use tracking::{read_tracking, TimedPose, TrackingStreams, TrackingTopics};
 pub use write::{BagWriter, Topic};

@@ -26,7 +26,7 @@ use mcap::sans_io::{LinearReaderOptions, SummaryReadEvent, SummaryReader, Summar
 use mcap::{Channel, McapError};
 
 use super::error::BagError;
-use super::messages::RosMessage;
+use crate::msgs::{from_cdr, RosMessage};
 
 /// One topic of a bag, as its summary (or its messages) describe it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -413,7 +413,7 @@ fn scan_file<M: RosMessage>(
         };
         let Some(slot) = slot else { continue };
         *counts.entry(channel.id).or_insert(0) += 1;
-        let decoded = M::from_cdr(&message.data).map_err(|source| BagError::Decode {
+        let decoded = from_cdr::<M>(&message.data).map_err(|source| BagError::Decode {
             topic: topics[slot].to_owned(),
             index: out[slot].len(),
             log_time_ns: message.log_time,

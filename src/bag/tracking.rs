@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use super::error::BagError;
-use super::messages::PoseStamped;
 use super::read::read_topics;
 use crate::config::TrackingConfig;
+use crate::msgs::PoseStamped;
 
 /// The topics of the pelvis (RB1), femur (RB2) and tibia (RB3) rigid bodies.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -64,9 +64,9 @@ pub fn read_tracking(path: &Path, topics: &TrackingTopics) -> Result<TrackingStr
                 .map(|m| TimedPose {
                     log_time_ns: m.log_time_ns,
                     stamp_ns: m.message.header.stamp_ns(),
+                    position: m.message.position(),
+                    orientation: m.message.orientation(),
                     frame_id: m.message.header.frame_id,
-                    position: m.message.position,
-                    orientation: m.message.orientation,
                 })
                 .collect::<Vec<_>>()
         });

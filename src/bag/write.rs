@@ -12,9 +12,8 @@ use std::path::{Path, PathBuf};
 use mcap::records::MessageHeader;
 use mcap::{WriteOptions, Writer};
 
-use super::cdr::CdrWriter;
 use super::error::BagError;
-use super::messages::RosMessage;
+use crate::msgs::{to_cdr_into, Definition, RosMessage};
 
 /// The QoS rosbag2 (Humble) records for a reliable, volatile publisher, in the integer
 /// form every rosbag2 release reads. Players use it to offer the same QoS.
@@ -89,7 +88,7 @@ impl BagWriter {
     }
 
     /// Declares `topic` with message type `M` (its schema is written once per type).
-    pub fn add_topic<M: RosMessage>(&mut self, topic: &str) -> Result<Topic<M>, BagError> {
+    pub fn add_topic<M: Definition>(&mut self, topic: &str) -> Result<Topic<M>, BagError> {
         if self.topics.contains_key(topic) {
             return Err(BagError::DuplicateTopic {
                 topic: topic.to_owned(),
@@ -129,9 +128,11 @@ impl BagWriter {
         log_time_ns: u64,
         message: &M,
     ) -> Result<(), BagError> {
-        let mut w = CdrWriter::with_buffer(std::mem::take(&mut self.scratch));
-        message.write_cdr(&mut w);
-        let bytes = w.into_bytes();
+        let mut bytes = std::mem::take(&mut self.scratch);
+        to_cdr_into(message, &mut bytes).map_err(|e| BagError::Write {
+            path: self.path.display().to_string(),
+            detail: e.to_string(),
+        })?;
         let sequence = self.sequences.entry(topic.channel_id).or_insert(0);
         let header = MessageHeader {
             channel_id: topic.channel_id,

@@ -17,7 +17,7 @@ use tokio::sync::mpsc;
 use super::args::RosArgs;
 use super::core::Core;
 use super::messages::{
-    DiagnosticArray, JointState, LegJointAngles, ModelError, MsgFields, PoseStamped, StringMsg,
+    DiagnosticArray, JointState, LegJointAngles, ModelError, PoseStamped, RosMessage, StringMsg,
 };
 use super::param_gate::ParamGate;
 use super::params::{self, Params, Settings};
@@ -72,7 +72,7 @@ fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
-fn type_name<T: MsgFields>() -> MessageTypeName {
+fn type_name<T: RosMessage>() -> MessageTypeName {
     let pkg = T::TYPE_NAME.split('/').next().unwrap_or_default();
     let name = T::TYPE_NAME.rsplit('/').next().unwrap_or_default();
     MessageTypeName::new(pkg, name)

@@ -27,6 +27,7 @@ use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bag::{BagError, BagWriter, Header, JointState, PointStamped, PoseStamped};
 use crate::config::{Calibration, LegConfig};
+use crate::msgs::Point;
 use geometry::{leg_pose, LegPose, JOINT_NAMES};
 use motion::Motion;
 use random::Random;
@@ -331,11 +332,7 @@ impl Session {
             for (topic, pose) in bodies.iter().zip(&s.tracked) {
                 let q = pose.rotation;
                 let t = pose.translation.vector;
-                let msg = PoseStamped {
-                    header: header.clone(),
-                    position: [t.x, t.y, t.z],
-                    orientation: [q.i, q.j, q.k, q.w],
-                };
+                let msg = PoseStamped::new(header.clone(), [t.x, t.y, t.z], [q.i, q.j, q.k, q.w]);
                 w.write(*topic, log, &msg)?;
             }
             joint_state.header = Header::from_nanos(s.stamp_ns, "");
@@ -345,7 +342,11 @@ impl Session {
             for (topic, p) in points.iter().zip(truth) {
                 let msg = PointStamped {
                     header: header.clone(),
-                    point: [p.x, p.y, p.z],
+                    point: Point {
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                    },
                 };
                 w.write(*topic, log, &msg)?;
             }

@@ -1,0 +1,64 @@
+//! A message's serialised form as ROS 2 puts it on the wire and rosbag2 into a bag: the
+//! 4-byte encapsulation header (`00 01 00 00` little endian, `00 00 00 00` big endian),
+//! then plain CDR (XCDR1) of the fields, by `cdr-encoding` (the codec ros2-client uses).
+
+use byteorder::{BigEndian, LittleEndian};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+/// Encapsulation identifier of little-endian plain CDR (the first two header bytes).
+pub const CDR_LE: [u8; 2] = [0x00, 0x01];
+/// Encapsulation identifier of big-endian plain CDR.
+pub const CDR_BE: [u8; 2] = [0x00, 0x00];
+/// Size of the encapsulation header (identifier + 2 option bytes).
+pub const ENCAPSULATION_LEN: usize = 4;
+
+/// Bytes that are not the message their type says.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CdrError {
+    #[error("shorter than the 4-byte CDR encapsulation header ({len} bytes)")]
+    NoHeader { len: usize },
+    #[error(
+        "unsupported CDR encapsulation {0:02x} {1:02x} (plain CDR 00 00 / 00 01 expected; \
+         XCDR2 and parameter-list CDR are not read)"
+    )]
+    Encapsulation(u8, u8),
+    #[error("{len} bytes of CDR do not decode: {reason}")]
+    Decode { len: usize, reason: String },
+    #[error("cannot encode: {0}")]
+    Encode(String),
+}
+
+/// Appends the little-endian serialised message to `buf` (cleared first), so a hot loop
+/// reuses one buffer.
+pub fn to_cdr_into<M: Serialize>(m: &M, buf: &mut Vec<u8>) -> Result<(), CdrError> {
+    buf.clear();
+    buf.extend_from_slice(&CDR_LE);
+    buf.extend_from_slice(&[0, 0]);
+    // Alignment counts from the first byte the serializer writes, i.e. after the header.
+    cdr_encoding::to_writer::<M, LittleEndian, _>(&mut *buf, m)
+        .map_err(|e| CdrError::Encode(e.to_string()))
+}
+
+pub fn to_cdr<M: Serialize>(m: &M) -> Result<Vec<u8>, CdrError> {
+    let mut buf = Vec::with_capacity(128);
+    to_cdr_into(m, &mut buf)?;
+    Ok(buf)
+}
+
+/// Reads either byte order. Trailing bytes (alignment padding) are allowed.
+pub fn from_cdr<M: DeserializeOwned>(bytes: &[u8]) -> Result<M, CdrError> {
+    if bytes.len() < ENCAPSULATION_LEN {
+        return Err(CdrError::NoHeader { len: bytes.len() });
+    }
+    let body = &bytes[ENCAPSULATION_LEN..];
+    let decoded = match [bytes[0], bytes[1]] {
+        CDR_LE => cdr_encoding::from_bytes::<M, LittleEndian>(body),
+        CDR_BE => cdr_encoding::from_bytes::<M, BigEndian>(body),
+        [a, b] => return Err(CdrError::Encapsulation(a, b)),
+    };
+    decoded.map(|(m, _)| m).map_err(|e| CdrError::Decode {
+        len: bytes.len(),
+        reason: e.to_string(),
+    })
+}

@@ -1,0 +1,247 @@
+//! The structs against their `.msg` files and the CDR bytes against layouts written out
+//! by hand (not against this codec's own output).
+
+use serde::Serialize;
+
+use super::*;
+use crate::model::JOINT_NAMES;
+
+/// (name, type) of every field of a `.msg` text: comments, blank lines and
+/// constants (`TYPE NAME=VALUE`) skipped; default values (`TYPE NAME VALUE`) ignored.
+fn parse_msg(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty())
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            let ty = it.next()?;
+            let name = it.next()?;
+            (!name.contains('=')).then(|| (name.to_owned(), ty.to_owned()))
+        })
+        .collect()
+}
+
+fn msg_file(name: &str) -> String {
+    let path = format!("{}/msg/msg/{name}.msg", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The serde field names in declaration order (serde_yaml keeps struct order).
+fn serde_order<T: Serialize>(v: &T) -> Vec<String> {
+    let yaml = serde_yaml_ng::to_value(v).unwrap();
+    yaml.as_mapping()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str().unwrap().to_owned())
+        .collect()
+}
+
+fn check<T: RosMessage + Serialize + Default>() {
+    let names: Vec<&str> = T::FIELDS.iter().map(|(n, _)| *n).collect();
+    assert_eq!(serde_order(&T::default()), names, "{}", T::TYPE_NAME);
+}
+
+fn fields_of<T: RosMessage>() -> Vec<(String, String)> {
+    T::FIELDS
+        .iter()
+        .map(|(n, t)| ((*n).to_owned(), (*t).to_owned()))
+        .collect()
+}
+
+#[test]
+fn leg_msgs_structs_match_the_msg_files_field_by_field() {
+    assert_eq!(
+        parse_msg(&msg_file("LegJointAngles")),
+        fields_of::<LegJointAngles>()
+    );
+    assert_eq!(
+        parse_msg(&msg_file("ModelError")),
+        fields_of::<ModelError>()
+    );
+    // The canonical joints, in DH order, between the header and the procedure.
+    let joints: Vec<&str> = LegJointAngles::FIELDS[1..11]
+        .iter()
+        .map(|(n, _)| *n)
+        .collect();
+    assert_eq!(joints, JOINT_NAMES);
+}
+
+#[test]
+fn serde_field_order_is_the_declared_order() {
+    check::<Time>();
+    check::<Header>();
+    check::<Point>();
+    check::<Vector3>();
+    check::<Quaternion>();
+    check::<Pose>();
+    check::<PoseStamped>();
+    check::<PointStamped>();
+    check::<JointState>();
+    check::<StringMsg>();
+    check::<KeyValue>();
+    check::<DiagnosticStatus>();
+    check::<DiagnosticArray>();
+    check::<LegJointAngles>();
+    check::<ModelError>();
+}
+
+#[test]
+fn standard_structs_match_their_ros_definitions() {
+    // The bag module carries the installed .msg texts of these types.
+    let joint_state = JointState::definition();
+    let root = joint_state.split("\n=").next().unwrap();
+    assert_eq!(parse_msg(root), fields_of::<JointState>());
+    let pose = PoseStamped::definition();
+    let sections: Vec<&str> = pose.split(&"=".repeat(80)).collect();
+    assert_eq!(parse_msg(sections[0]), fields_of::<PoseStamped>());
+    let body = |s: &str| s.split_once('\n').map(|x| x.1).unwrap_or("").to_owned();
+    let find = |name: &str| {
+        sections
+            .iter()
+            .find(|s| s.trim_start().starts_with(&format!("MSG: {name}\n")))
+            .map(|s| body(s.trim_start()))
+            .unwrap()
+    };
+    assert_eq!(parse_msg(&find("geometry_msgs/Pose")), fields_of::<Pose>());
+    assert_eq!(
+        parse_msg(&find("geometry_msgs/Point")),
+        fields_of::<Point>()
+    );
+    assert_eq!(
+        parse_msg(&find("geometry_msgs/Quaternion")),
+        fields_of::<Quaternion>()
+    );
+    assert_eq!(parse_msg(&find("std_msgs/Header")), fields_of::<Header>());
+    assert_eq!(
+        parse_msg(&find("builtin_interfaces/Time")),
+        fields_of::<Time>()
+    );
+}
+
+fn cdr<T: Serialize>(v: &T) -> Vec<u8> {
+    cdr_encoding::to_vec::<T, byteorder::LittleEndian>(v).unwrap()
+}
+
+#[test]
+fn model_error_layout_is_plain_cdr() {
+    // header (4+4, then string "f\0" len 2 → 4+2, pad to 8) then 22 doubles of points
+    // and vectors + 4 norms, a bool, and the nested LegJointAngles.
+    let m = ModelError {
+        header: Header {
+            stamp: Time { sec: 1, nanosec: 2 },
+            frame_id: "f".into(),
+        },
+        within_bound: true,
+        out_of_limits: vec!["knee_gap".into()],
+        ..Default::default()
+    };
+    let bytes = cdr(&m);
+    let (back, _) =
+        cdr_encoding::from_bytes::<ModelError, byteorder::LittleEndian>(&bytes).unwrap();
+    assert_eq!(back, m);
+    // Time (8) + string len (4) + "f\0" (2) → 14, padded to 16 for the first double.
+    let first_double = 16;
+    let doubles = 7 * 3 + 4;
+    assert_eq!(
+        bytes[first_double + doubles * 8],
+        1,
+        "within_bound after 25 doubles"
+    );
+}
+
+#[test]
+fn time_splits_like_ros() {
+    let t = Time::from_nanos(-1_700_000_000);
+    assert_eq!((t.sec, t.nanosec), (-2, 300_000_000));
+    assert_eq!(t.to_nanos(), -1_700_000_000);
+}
+
+#[test]
+fn joint_state_bytes_are_the_hand_written_layout() {
+    let m = JointState {
+        header: Header::from_nanos(1_000_000_002, "x"),
+        name: vec!["ab".into()],
+        position: vec![0.5],
+        velocity: vec![],
+        effort: vec![3.0],
+    };
+    let mut want = vec![0x00, 0x01, 0x00, 0x00];
+    want.extend(1i32.to_le_bytes());
+    want.extend(2u32.to_le_bytes());
+    want.extend(2u32.to_le_bytes()); // "x\0"
+    want.extend(b"x\0");
+    want.extend([0u8; 2]); // body offset 14 -> 16 for the next u32
+    want.extend(1u32.to_le_bytes()); // name: 1 string
+    want.extend(3u32.to_le_bytes());
+    want.extend(b"ab\0");
+    want.push(0); // 16 + 4 + 4 + 3 = 27 -> 28
+    want.extend(1u32.to_le_bytes()); // position: 1 double, at body offset 32
+    want.extend(0.5f64.to_le_bytes());
+    want.extend(0u32.to_le_bytes()); // velocity: none
+    want.extend(1u32.to_le_bytes()); // effort: 1 double, at body offset 48
+    want.extend(3.0f64.to_le_bytes());
+    assert_eq!(to_cdr(&m).unwrap(), want);
+    assert_eq!(from_cdr::<JointState>(&want).unwrap(), m);
+}
+
+#[test]
+fn big_endian_is_read_too() {
+    let mut b = vec![0x00, 0x00, 0x00, 0x00];
+    b.extend(5i32.to_be_bytes());
+    b.extend(6u32.to_be_bytes());
+    b.extend(1u32.to_be_bytes());
+    b.push(0); // frame_id ""
+    b.extend([0u8; 3]); // 13 -> 16
+    for v in [1.0f64, 2.0, 3.0] {
+        b.extend(v.to_be_bytes());
+    }
+    let p = from_cdr::<PointStamped>(&b).unwrap();
+    assert_eq!(p.header.stamp_ns(), 5_000_000_006);
+    assert_eq!((p.point.x, p.point.y, p.point.z), (1.0, 2.0, 3.0));
+}
+
+#[test]
+fn bad_bytes_are_refused_with_the_reason() {
+    assert_eq!(
+        from_cdr::<PoseStamped>(&[0, 1]),
+        Err(CdrError::NoHeader { len: 2 })
+    );
+    assert_eq!(
+        from_cdr::<PoseStamped>(&[0, 7, 0, 0]),
+        Err(CdrError::Encapsulation(0, 7))
+    );
+    let good = to_cdr(&PoseStamped::default()).unwrap();
+    let e = from_cdr::<PoseStamped>(&good[..good.len() - 3]).unwrap_err();
+    assert!(matches!(e, CdrError::Decode { .. }), "{e}");
+    // A sequence claiming a billion doubles ends in an error, not a huge allocation.
+    let mut b = to_cdr(&JointState::default()).unwrap();
+    b.truncate(4 + 12);
+    b.extend(0u32.to_le_bytes()); // no names
+    b.extend(1_000_000_000u32.to_le_bytes());
+    assert!(from_cdr::<JointState>(&b).is_err());
+}
+
+#[test]
+fn definitions_follow_rosbag2() {
+    let d = PoseStamped::definition();
+    let sep = "=".repeat(80);
+    assert!(d.starts_with("# A Pose with reference"));
+    let msgs: Vec<&str> = d.lines().filter(|l| l.starts_with("MSG: ")).collect();
+    assert_eq!(
+        msgs,
+        [
+            "MSG: geometry_msgs/Pose",
+            "MSG: geometry_msgs/Point",
+            "MSG: geometry_msgs/Quaternion",
+            "MSG: std_msgs/Header",
+            "MSG: builtin_interfaces/Time"
+        ]
+    );
+    assert_eq!(d.lines().filter(|l| *l == sep).count(), 5);
+    assert!(d.contains(&format!("Pose pose\n\n{sep}\nMSG: geometry_msgs/Pose\n")));
+    let p = PointStamped::definition();
+    assert_eq!(
+        parse_msg(p.split(&sep).next().unwrap()),
+        fields_of::<PointStamped>()
+    );
+}
