@@ -23,9 +23,9 @@ pub enum BagError {
         detail: String,
     },
     #[error(
-        "{path}: chunks are compressed with '{compression}', which this build does not read \
-         (record with rosbag2's default storage preset, which is uncompressed, or rewrite \
-         the bag uncompressed, e.g. with `ros2 bag convert`)"
+        "{path}: chunks are compressed with '{compression}', which is not read (MCAP defines \
+         zstd and lz4; rewrite the bag with one of those or uncompressed, e.g. with \
+         `mcap compress` or `ros2 bag convert`)"
     )]
     UnsupportedCompression { path: String, compression: String },
     #[error("topic {topic} is not in {bag}; topics present: {present}")]

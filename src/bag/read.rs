@@ -8,10 +8,12 @@
 //! silently computed on part of a session is worse than none; `mcap recover` salvages a
 //! damaged file when that is really wanted.
 //!
-//! The `mcap` crate is built without its zstd/lz4 features (they need a C toolchain), so
-//! compressed chunks are refused with [`BagError::UnsupportedCompression`]. rosbag2's
-//! default MCAP preset writes uncompressed chunks (without chunk CRCs, which are then
-//! skipped), as does this crate; only the `zstd_fast`/`zstd_small` presets compress.
+//! Chunks may be uncompressed (rosbag2's default MCAP preset, without chunk CRCs, which
+//! are then skipped; this crate's writer), zstd (rosbag2's `zstd_fast`/`zstd_small`
+//! presets, `mcap compress`) or lz4; any other chunk compression is refused up front with
+//! [`BagError::UnsupportedCompression`]. rosbag2's own file- and message-level compression
+//! (`compression_mode` in `metadata.yaml`, files named `*.mcap.zstd`) wraps the MCAP
+//! rather than its chunks and is refused with a [`BagError::Metadata`] naming the mode.
 //!
 //! Files are streamed (a 1 MiB buffer and one chunk at a time), so memory follows what
 //! is decoded, not the size of the bag.
@@ -109,6 +111,25 @@ fn files_from_metadata(dir: &Path, yaml: &Path) -> Result<Option<Vec<PathBuf>>, 
             )));
         }
     }
+    if let Some(mode) = info.get("compression_mode").and_then(|v| v.as_str()) {
+        if !mode.is_empty() && !mode.eq_ignore_ascii_case("none") {
+            let format = info
+                .get("compression_format")
+                .and_then(|v| v.as_str())
+                .unwrap_or("?");
+            return Err(bad(format!(
+                "rosbag2 compression_mode '{mode}' ({format}) is not read: it compresses the \
+                 {} rather than MCAP chunks; rewrite the bag with `ros2 bag convert` to \
+                 compression_mode none (storage_preset_profile zstd_fast, which compresses \
+                 chunks, is read)",
+                if mode.eq_ignore_ascii_case("message") {
+                    "messages"
+                } else {
+                    "files"
+                }
+            )));
+        }
+    }
     let Some(list) = info
         .get("relative_file_paths")
         .and_then(|v| v.as_sequence())
@@ -150,7 +171,11 @@ fn open_files(path: &Path) -> Result<Vec<BagFile>, BagError> {
             let summary = read_summary(&mut file, len)
                 .map_err(|e| mcap_error(&p, "reading the footer and summary", e))?;
             if let Some(s) = &summary {
-                if let Some(ci) = s.chunk_indexes.iter().find(|c| !c.compression.is_empty()) {
+                if let Some(ci) = s
+                    .chunk_indexes
+                    .iter()
+                    .find(|c| !matches!(c.compression.as_str(), "" | "zstd" | "lz4"))
+                {
                     return Err(BagError::UnsupportedCompression {
                         path: p.display().to_string(),
                         compression: ci.compression.clone(),

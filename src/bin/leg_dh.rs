@@ -93,8 +93,11 @@ fn load_config(path: Option<&PathBuf>) -> anyhow::Result<LegConfig> {
 }
 
 fn main() -> anyhow::Result<()> {
+    // Colour only on a terminal: logs redirected to files (tests, launch scripts, systemd)
+    // stay plain text.
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),

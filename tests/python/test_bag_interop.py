@@ -64,3 +64,49 @@ def test_rosbags_written_bag_replays_identically(leg_dh_bin, tmp_path):
     assert len(ours) == len(theirs) == 2400
     for a, b in zip(ours, theirs):
         assert a == b
+
+
+def rewrite_compressed(src, dst, compression):
+    """Copy every record of `src` into `dst` with the Python `mcap` writer, chunks compressed."""
+    from mcap.writer import Writer as McapWriter
+
+    count = 0
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        writer = McapWriter(out, compression=compression, chunk_size=256 * 1024)
+        writer.start(profile="ros2", library="test_bag_interop")
+        schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
+        channel_ids = {
+            cid: writer.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata)
+            for cid, c in summary.channels.items()
+        }
+        for _schema, channel, message in reader.iter_messages(log_time_order=False):
+            writer.add_message(channel_ids[channel.id], message.log_time, message.data, message.publish_time,
+                               message.sequence)
+            count += 1
+        writer.finish()
+    return count
+
+
+def test_zstd_and_lz4_chunked_bags_replay_identically(leg_dh_bin, tmp_path):
+    """MCAP's two chunk compressions, written by the Python `mcap` library (rosbag2's
+    zstd presets write the same records), replay row for row like the plain bag."""
+    from mcap.writer import CompressionType
+
+    bag = tmp_path / "session.mcap"
+    subprocess.run([leg_dh_bin, "simulate", "--out", str(bag), "--duration", "20", "--seed", "5"],
+                   check=True, capture_output=True, timeout=300)
+    config = tmp_path / "session.yaml"
+    ours = replay(leg_dh_bin, bag, config, tmp_path / "plain")
+    assert len(ours) == 2400
+    for name, compression in [("zstd", CompressionType.ZSTD), ("lz4", CompressionType.LZ4)]:
+        copy = tmp_path / f"session_{name}.mcap"
+        n = rewrite_compressed(bag, copy, compression)
+        assert n > 3 * 2400
+        with open(copy, "rb") as f:
+            chunks = make_reader(f).get_summary().chunk_indexes
+        assert chunks and all(c.compression == name for c in chunks)
+        assert copy.stat().st_size < bag.stat().st_size
+        theirs = replay(leg_dh_bin, copy, config, tmp_path / name)
+        assert ours == theirs
