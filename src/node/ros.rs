@@ -268,7 +268,13 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     );
     rosout!(node, ros2_client::ros2::LogLevel::Info, "leg_dh node up");
 
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+    use tokio::signal::unix::{signal, SignalKind};
+    // Both registered once, before the loop: a `tokio::signal::ctrl_c()` future made anew
+    // in each `select!` turn only sees signals that arrive while it exists, so a SIGINT
+    // landing while a message is being handled would be lost.
+    let mut sigint = signal(SignalKind::interrupt())
+        .map_err(|e| NodeError::Ros(format!("SIGINT handler: {e}")))?;
+    let mut sigterm = signal(SignalKind::terminate())
         .map_err(|e| NodeError::Ros(format!("SIGTERM handler: {e}")))?;
     // The streams borrow the subscriptions; they end with this block, before shutdown.
     {
@@ -333,7 +339,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
 
         loop {
             tokio::select! {
-                _ = tokio::signal::ctrl_c() => { tracing::info!("SIGINT: shutting down"); break; }
+                _ = sigint.recv() => { tracing::info!("SIGINT: shutting down"); break; }
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {

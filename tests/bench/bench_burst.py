@@ -46,12 +46,13 @@ def main():
     ap.add_argument("--count", type=int, default=1000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=None)
+    bl.add_cpus_argument(ap)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_burst")
     from geometry_msgs.msg import PoseStamped
     from leg_msgs.msg import LegJointAngles
 
-    node = bl.start_node(domain, workdir)
+    node = bl.start_node(domain, workdir, cpus=args.node_cpus)
     echo = bl.start_echo(domain, depth=args.count)
     h = lh.Harness(domain, collect=("foot_target",))
     try:

@@ -36,12 +36,13 @@ def main():
     ap.add_argument("--rounds", type=int, default=4, help="per implementation")
     ap.add_argument("--rate", type=float, default=120.0)
     ap.add_argument("--json", default=None)
+    bl.add_cpus_argument(ap)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_latency")
     from geometry_msgs.msg import PoseStamped
     from leg_msgs.msg import LegJointAngles
 
-    node = bl.start_node(domain, workdir)
+    node = bl.start_node(domain, workdir, cpus=args.node_cpus)
     echo = bl.start_echo(domain)
     h = lh.Harness(domain, collect=("foot_target",))
     try:

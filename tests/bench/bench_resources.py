@@ -28,6 +28,7 @@ def main():
     ap.add_argument("--joint-states", action="store_true",
                     help="also subscribe /leg/joint_states (as robot_state_publisher would)")
     ap.add_argument("--json", default=None)
+    bl.add_cpus_argument(ap)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_resources")
     from leg_msgs.msg import LegJointAngles
@@ -40,7 +41,7 @@ def main():
     import yaml
 
     limits = yaml.safe_load(open(lh.ROOT / "config" / "default.yaml"))["leg_dh"]["ros__parameters"]["joint_limits"]
-    node = bl.start_node(domain, workdir, params=bag.with_suffix(".yaml"), name="res")
+    node = bl.start_node(domain, workdir, params=bag.with_suffix(".yaml"), name="res", cpus=args.node_cpus)
     echo = bl.start_echo(domain)
     h = lh.Harness(domain, collect=("foot_target", "model_error") + (("joint_states",) if args.joint_states else ()))
     try:
@@ -60,6 +61,7 @@ def main():
         if args.load != "commands":
             assert h.col["model_error"].wait_count(1, 10.0) >= 1, "no model_error from the player"
         n = int(args.seconds * 120)
+        t0 = bl.thread_times(node.pid)
         l0 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
         for i in bl.paced(n, 120.0):
             if args.load == "tracking":
@@ -76,6 +78,7 @@ def main():
             h.pub["angles"].publish(m)
             echo_pub.publish(m)
         l1 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
+        threads = bl.thread_delta(t0, bl.thread_times(node.pid), l1[2] - l0[2])
         bl.stop_child(player)
 
         def cpu(a, b, k):
@@ -87,10 +90,14 @@ def main():
                           "rss_mib": l1[0][1] / 1024, "hwm_mib": l1[0][2] / 1024},
                "rclpy_echo": {"idle_cpu_percent": cpu(idle0, idle1, 1), "load_cpu_percent": cpu(l0, l1, 1),
                               "rss_mib": l1[1][1] / 1024, "hwm_mib": l1[1][2] / 1024,
-                              "note": "commands only, no tracking"}}
+                              "note": "commands only, no tracking"},
+               "leg_dh_threads": threads}
         rows = [[k, f"{v['idle_cpu_percent']:.2f}", f"{v['load_cpu_percent']:.2f}", f"{v['rss_mib']:.1f}",
-                 f"{v['hwm_mib']:.1f}"] for k, v in out.items() if isinstance(v, dict)]
+                 f"{v['hwm_mib']:.1f}"] for k, v in out.items() if isinstance(v, dict) and "load_cpu_percent" in v]
         bl.table(rows, ["impl", "idle CPU %", "120 Hz CPU %", "RSS MiB", "peak RSS MiB"])
+        bl.table([[t["tid"], t["thread"], f"{t['cpu_percent']:.2f}", f"{t['switches_per_s']:.0f}"] for t in threads
+                  if t["cpu_percent"] >= 0.005 or t["switches_per_s"] >= 0.5],
+                 ["tid", "leg_dh thread", "CPU %", "switches/s"])
         print(f"{out['foot_targets']} foot targets, {out['model_errors']} model errors during the load "
               f"(issue: RSS < 20 MiB, CPU < 3 % of a core)")
         bl.write_json(args.json or workdir / "resources.json", out)

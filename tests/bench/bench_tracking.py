@@ -27,7 +27,7 @@ def csv_stamp_ns(text):
     return int(sec) * 1_000_000_000 + int((frac + "000000000")[:9])
 
 
-def run_rate(rate, duration, domain, workdir, qos_kind):
+def run_rate(rate, duration, domain, workdir, qos_kind, cpus=None):
     bag = workdir / f"track_{int(rate)}hz.mcap"
     cfg = bag.with_suffix(".yaml")
     subprocess.run([lh.leg_dh_bin(), "simulate", "--out", str(bag), "--duration", str(duration),
@@ -37,7 +37,7 @@ def run_rate(rate, duration, domain, workdir, qos_kind):
                    check=True, capture_output=True, timeout=600)
     with open(off / "errors.csv", newline="") as f:
         want = {csv_stamp_ns(r["stamp"]) for r in csv.DictReader(f)}
-    node = bl.start_node(domain, workdir, params=cfg, name=f"track{int(rate)}")
+    node = bl.start_node(domain, workdir, params=cfg, name=f"track{int(rate)}", cpus=cpus)
     h = lh.Harness(domain, collect=("model_error",))
     try:
         h.handshake(inputs=("pelvis", "femur", "tibia"), outputs=("model_error",), timeout=20)
@@ -70,11 +70,12 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--qos", choices=("reliable", "sensor"), default="reliable")
     ap.add_argument("--json", default=None)
+    bl.add_cpus_argument(ap)
     args = ap.parse_args()
     domain, workdir = bl.setup("bench_tracking")
     out = {"qos": args.qos, "runs": []}
     for k, rate in enumerate(float(r) for r in args.rates.split(",")):
-        res = run_rate(rate, args.duration, 1 + (domain + k) % 232, workdir, args.qos)
+        res = run_rate(rate, args.duration, 1 + (domain + k) % 232, workdir, args.qos, args.node_cpus)
         out["runs"].append(res)
         print(f"{rate:.0f} Hz: {res['matched']}/{res['offline_paired']} matched, lost {res['lost']},"
               f" late p99 {res['player'].get('late_ms', {}).get('p99')} ms", flush=True)

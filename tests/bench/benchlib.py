@@ -54,9 +54,15 @@ def setup(tag):
     return domain, workdir
 
 
-def start_node(domain, workdir, params=None, extra_args=(), name="node"):
+def start_node(domain, workdir, params=None, extra_args=(), name="node", cpus=None):
     params = params or lh.write_params(workdir / f"{name}_params.yaml")
-    return lh.NodeProcess(params, domain, workdir, extra_args=extra_args, name=name).start()
+    return lh.NodeProcess(params, domain, workdir, extra_args=extra_args, name=name, cpus=cpus).start()
+
+
+def add_cpus_argument(ap):
+    ap.add_argument("--node-cpus", type=lambda s: {int(c) for c in s.split(",")}, default=None,
+                    metavar="LIST", help="pin the node's threads to these CPUs, e.g. 0 "
+                    "(as LEG_DH_CPUS=0 launch_scripts/node.sh does)")
 
 
 def start_echo(domain, topic_in="/echo/desired_joint_angles", topic_out="/echo/foot_target", depth=10):
@@ -140,6 +146,35 @@ def proc_stat(pid):
             elif line.startswith("VmHWM:"):
                 hwm = int(line.split()[1])
     return ticks / os.sysconf("SC_CLK_TCK"), rss, hwm
+
+
+def thread_times(pid):
+    """{(tid, name): (on-CPU ns, context switches)} of a process's threads.
+
+    From /proc/PID/task/TID/schedstat (ns, not clock ticks) and the voluntary + involuntary
+    switch counts in .../status: which thread spends the CPU, and how often it wakes."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            base = f"/proc/{pid}/task/{tid}"
+            name = Path(base, "comm").read_text().strip()
+            run_ns = int(Path(base, "schedstat").read_text().split()[0])
+            switches = sum(int(line.split()[1]) for line in Path(base, "status").read_text().splitlines()
+                           if line.startswith(("voluntary_ctxt_switches", "nonvoluntary_ctxt_switches")))
+        except (FileNotFoundError, ProcessLookupError):
+            continue  # the thread ended between listdir and read
+        out[(int(tid), name)] = (run_ns, switches)
+    return out
+
+
+def thread_delta(a, b, seconds):
+    """Per-thread CPU % and wake-ups per second between two thread_times() readings."""
+    rows = []
+    for key, (run1, sw1) in sorted(b.items()):
+        run0, sw0 = a.get(key, (0, 0))
+        rows.append({"tid": key[0], "thread": key[1], "cpu_percent": 100 * (run1 - run0) / 1e9 / seconds,
+                     "switches_per_s": (sw1 - sw0) / seconds})
+    return rows
 
 
 def table(rows, headers):

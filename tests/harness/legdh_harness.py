@@ -88,13 +88,16 @@ class NodeProcess:
 
     live: set = set()
 
-    def __init__(self, params_file, domain_id, workdir, extra_args=(), name="node", env=None):
+    def __init__(self, params_file, domain_id, workdir, extra_args=(), name="node", env=None, cpus=None):
         self.params_file = Path(params_file)
         self.domain_id = domain_id
         self.workdir = Path(workdir)
         self.extra_args = list(extra_args)
         self.name = name
         self.env = env or {}
+        # CPU affinity set before exec, so every thread the node makes inherits it
+        # (what `taskset -c` in launch_scripts/node.sh does).
+        self.cpus = set(cpus) if cpus else None
         self.proc = None
         self.starts = 0
         self.stdout_path = self.stderr_path = None
@@ -109,8 +112,10 @@ class NodeProcess:
                *self.extra_args]
         self.cmd = cmd
         with open(self.stdout_path, "w") as out, open(self.stderr_path, "w") as err:
+            cpus = self.cpus
             self.proc = subprocess.Popen(cmd, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
-                                         env=env, cwd=self.workdir)
+                                         env=env, cwd=self.workdir,
+                                         preexec_fn=(lambda: os.sched_setaffinity(0, cpus)) if cpus else None)
         NodeProcess.live.add(self)
         return self
 
