@@ -79,7 +79,11 @@ def test_live_model_error_matches_offline_replay(harness, node_factory, session,
     by_stamp = {csv_stamp_ns(r["stamp"]): r for r in rows}
     assert len(by_stamp) == len(rows), "offline stamps are not unique"
 
-    node = node_factory(session["yaml"])
+    # The numbers over DDS are what this test checks; staleness is test_node_tracking's. A
+    # Python player on a busy machine can stall past the 50 ms default (seen in CI: 61 ms),
+    # and the node then rightly computes nothing from the late body, which the offline
+    # replay (stamps, not arrival) cannot know. Hence a timeout no player stall reaches.
+    node = node_factory(session["yaml"], extra_args=("-p", "tracking_timeout:=1.0"))
     harness.handshake(inputs=("pelvis", "femur", "tibia"), outputs=("model_error",))
     col = harness.col["model_error"]
     env = dict(lh.os.environ, ROS_DOMAIN_ID=str(harness.domain_id))
