@@ -269,9 +269,10 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     rosout!(node, ros2_client::ros2::LogLevel::Info, "leg_dh node up");
 
     use tokio::signal::unix::{signal, SignalKind};
-    // Both registered once, before the loop: a `tokio::signal::ctrl_c()` future made anew
-    // in each `select!` turn only sees signals that arrive while it exists, so a SIGINT
-    // landing while a message is being handled would be lost.
+    // Both registered once, before the loop. A `tokio::signal::ctrl_c()` future made anew
+    // in each `select!` turn only sees signals delivered after it subscribes, and is
+    // dropped when another branch wins, so a SIGINT could in principle fall between two
+    // turns (not reproduced: see the flood test in tests/harness/test_node_lifecycle.py).
     let mut sigint = signal(SignalKind::interrupt())
         .map_err(|e| NodeError::Ros(format!("SIGINT handler: {e}")))?;
     let mut sigterm = signal(SignalKind::terminate())
