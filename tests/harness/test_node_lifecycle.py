@@ -80,19 +80,20 @@ def test_a_signal_during_a_command_flood_stops_the_node(harness, node_factory, p
         targets = harness.col["foot_target"]
         before = len(targets)
         sent = 0
-        deadline = lh.time.monotonic() + 15
-        # Tiny steps (1e-5 rad), so the step limit accepts every one; flood until answers flow.
-        while len(targets) < before + 200 and lh.time.monotonic() < deadline:
-            for _ in range(50):
+
+        def flood(n):
+            # Tiny steps (at most 0.01 rad of knee flexion), so the step limit accepts every one.
+            nonlocal sent
+            for _ in range(n):
                 sent += 1
                 harness.pub["angles"].publish(harness.angles_msg({"knee_flexion": 1e-5 * (sent % 1000)},
                                                                  stamp=20_000_000_000 + sent))
+
+        deadline = lh.time.monotonic() + 15
+        while len(targets) < before + 200 and lh.time.monotonic() < deadline:
+            flood(50)
         assert len(targets) >= before + 200, f"run {run}: the node is not answering\n{node.logs()}"
-        # Still flooding while the signal goes out.
-        for _ in range(200):
-            sent += 1
-            harness.pub["angles"].publish(harness.angles_msg({"knee_flexion": 1e-5 * (sent % 1000)},
-                                                             stamp=20_000_000_000 + sent))
+        flood(200)  # still flooding while the signal goes out
         rc, took = node.stop(sig, timeout=STOP_WITHIN)
         assert rc == 0 and took < STOP_WITHIN, (
             f"run {run}: {signal.Signals(sig).name} during a flood: exit code {rc} after {took:.2f} s "
