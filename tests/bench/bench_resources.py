@@ -93,7 +93,7 @@ def main():
                               "note": "commands only, no tracking"},
                "leg_dh_threads": threads}
         rows = [[k, f"{v['idle_cpu_percent']:.2f}", f"{v['load_cpu_percent']:.2f}", f"{v['rss_mib']:.1f}",
-                 f"{v['hwm_mib']:.1f}"] for k, v in out.items() if isinstance(v, dict) and "load_cpu_percent" in v]
+                 f"{v['hwm_mib']:.1f}"] for k, v in out.items() if isinstance(v, dict)]
         bl.table(rows, ["impl", "idle CPU %", "120 Hz CPU %", "RSS MiB", "peak RSS MiB"])
         bl.table([[t["tid"], t["thread"], f"{t['cpu_percent']:.2f}", f"{t['switches_per_s']:.0f}"] for t in threads
                   if t["cpu_percent"] >= 0.005 or t["switches_per_s"] >= 0.5],

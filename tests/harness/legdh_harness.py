@@ -112,10 +112,9 @@ class NodeProcess:
                *self.extra_args]
         self.cmd = cmd
         with open(self.stdout_path, "w") as out, open(self.stderr_path, "w") as err:
-            cpus = self.cpus
             self.proc = subprocess.Popen(cmd, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
                                          env=env, cwd=self.workdir,
-                                         preexec_fn=(lambda: os.sched_setaffinity(0, cpus)) if cpus else None)
+                                         preexec_fn=(lambda: os.sched_setaffinity(0, self.cpus)) if self.cpus else None)
         NodeProcess.live.add(self)
         return self
 
