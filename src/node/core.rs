@@ -8,7 +8,7 @@ use std::time::Instant;
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
 use super::commands::{foot_target, Accepted, CommandGate, CommandModel, Rejection};
-use super::diagnostics::{self, CommandStats};
+use super::diagnostics::{self, CommandStats, TrackingOutputs};
 use super::messages::{
     DiagnosticArray, Header, JointState, LegJointAngles, ModelError, Point, Pose, PoseStamped,
     Quaternion, Time,
@@ -34,6 +34,9 @@ pub struct Core {
     gate: CommandGate,
     tracking: TrackingState,
     pub commands: CommandStats,
+    pub outputs: TrackingOutputs,
+    /// The gate as it was before the last accepted command, until its target is sent.
+    undo: Option<CommandGate>,
     samples: Vec<Sample>,
 }
 
@@ -85,6 +88,8 @@ impl Core {
             measurer,
             gate: CommandGate::new(),
             commands: CommandStats::default(),
+            outputs: TrackingOutputs::default(),
+            undo: None,
             samples: Vec::new(),
         })
     }
@@ -113,6 +118,7 @@ impl Core {
 
     fn finish(
         &mut self,
+        before: CommandGate,
         result: Result<Accepted, Rejection>,
         stamp: Time,
         now: Instant,
@@ -120,6 +126,7 @@ impl Core {
         match result {
             Ok(acc) => {
                 self.commands.accept();
+                self.undo = Some(before);
                 let pelvis = self.tracking.fresh_pelvis(now);
                 let frame = pelvis.map_or(URDF_ROOT, |(_, f)| f).to_owned();
                 let target = foot_target(
@@ -150,10 +157,11 @@ impl Core {
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         let measured = self.tracking.fresh_measured_foot_w(now);
+        let before = self.gate.clone();
         let r = self
             .gate
             .accept(&self.model, msg.anatomical(), &msg.procedure, measured);
-        self.finish(r, msg.header.stamp, now)
+        self.finish(before, r, msg.header.stamp, now)
     }
 
     /// A `JointState` command by canonical joint names (the configured procedure).
@@ -163,11 +171,24 @@ impl Core {
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         let measured = self.tracking.fresh_measured_foot_w(now);
+        let before = self.gate.clone();
         let r = self
             .gate
             .merge_joint_state(&msg.name, &msg.position)
             .and_then(|a| self.gate.accept(&self.model, a, "", measured));
-        self.finish(r, msg.header.stamp, now)
+        self.finish(before, r, msg.header.stamp, now)
+    }
+
+    /// Whether the last accepted command's target went out (counted in
+    /// `commands.targets`). If it did not, the command is undone, so the step limit and
+    /// JointState merges go on from the last target a subscriber can have seen: otherwise
+    /// two accepted steps, the first never sent, would reach the robot as one jump of
+    /// twice `max_foot_step`.
+    pub fn target_sent(&mut self, sent: bool) {
+        match self.undo.take() {
+            Some(gate) if !sent => self.gate = gate,
+            _ => {}
+        }
     }
 
     /// A tracked pose: the `ModelError` and measured `JointState` of every sample it
@@ -237,6 +258,7 @@ impl Core {
                     &self.tracking.counts,
                     stale,
                     self.tracking.last_invalid,
+                    &self.outputs,
                 ),
             ],
         )
@@ -369,6 +391,55 @@ mod tests {
                 .unwrap_err()
                 .field(),
             "max_foot_step"
+        );
+    }
+
+    #[test]
+    fn a_target_that_was_not_sent_is_not_the_step_reference() {
+        // Knee flexion swings the foot, 0.372 m below the knee, on a chord 2 L sin(θ/2):
+        // 0.04 rad is 14.88 mm from the straight leg and 0.08 rad 29.75 mm, with a
+        // 20 mm limit.
+        let chord = |t: f64| 2.0 * 0.372 * (t / 2.0).sin();
+        assert!(chord(0.04) < 0.02 && chord(0.08) > 0.02 && chord(0.08) - chord(0.04) < 0.02);
+        let now = Instant::now();
+
+        // Sent: 0.04 then 0.08 are each one step.
+        let mut c = core(0.02);
+        c.on_angles(&angles(0.04), now).unwrap();
+        c.target_sent(true);
+        c.on_angles(&angles(0.08), now).unwrap();
+
+        // 0.04 accepted but not sent: 0.08 is two steps from the straight leg, the last
+        // target that went out.
+        let mut c = core(0.02);
+        c.on_angles(&angles(0.04), now).unwrap();
+        c.target_sent(false);
+        let e = c.on_angles(&angles(0.08), now).unwrap_err();
+        assert_eq!(e.field(), "max_foot_step");
+        assert!(e.to_string().contains("straight leg"), "{e}");
+        c.on_angles(&angles(0.04), now).unwrap();
+        c.target_sent(true);
+        c.on_angles(&angles(0.08), now).unwrap();
+    }
+
+    #[test]
+    fn a_joint_state_merges_onto_the_last_target_sent() {
+        let now = Instant::now();
+        let mut c = core(0.02);
+        let sent = c.on_angles(&angles(0.04), now).unwrap();
+        c.target_sent(true);
+        c.on_angles(&angles(0.08), now).unwrap();
+        c.target_sent(false);
+        let js = JointState {
+            name: vec!["hip_adduction".into()],
+            position: vec![0.0],
+            ..Default::default()
+        };
+        // Knee flexion stays 0.04 (what went out), not 0.08.
+        let t = c.on_joint_state(&js, now).unwrap();
+        let (a, b) = (t.pose.position, sent.pose.position);
+        assert!(
+            (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12 && (a.z - b.z).abs() < 1e-12
         );
     }
 

@@ -1,6 +1,6 @@
 //! The node's `/diagnostics` content, without ROS: one status for the command path and
 //! one for tracking, with the same keys in both (`accepted`, `rejected`, `stale`,
-//! `last_rejection`) so a monitor can read either the same way.
+//! `last_rejection`, `not_sent`) so a monitor can read either the same way.
 
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::tracking::TrackingCounts;
@@ -13,15 +13,49 @@ pub const COMMANDS_NAME: &str = "leg_dh: commands";
 pub const TRACKING_NAME: &str = "leg_dh: tracking";
 pub const HARDWARE_ID: &str = "leg_dh";
 
+/// What became of the samples an output was given. DDS refuses a sample when a matched
+/// reliable subscriber has left too many unacknowledged (a hung controller); the node then
+/// drops it rather than wait, and counts it here. Runs of failures are what gets logged,
+/// so a stuck subscriber costs two log lines, not one per sample.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SendStats {
+    pub not_sent: u64,
+    /// The latest sample was not sent.
+    pub failing: bool,
+    run: u64,
+}
+
+impl SendStats {
+    /// A sample went out. `Some(n)`: it ends a run of `n` that did not.
+    pub fn sent(&mut self) -> Option<u64> {
+        let ended = self.failing.then_some(self.run);
+        self.failing = false;
+        self.run = 0;
+        ended
+    }
+
+    /// A sample was refused. `true`: it starts a run.
+    pub fn not_sent(&mut self) -> bool {
+        let starts = !self.failing;
+        self.not_sent += 1;
+        self.run += 1;
+        self.failing = true;
+        starts
+    }
+}
+
 /// Command counters.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CommandStats {
+    /// Commands that passed every check (each became a foot target).
     pub accepted: u64,
     pub rejected: u64,
     /// `field: reason` of the last rejection ("" before any).
     pub last_rejection: String,
     /// The most recent command was rejected (WARN until one is accepted).
     pub last_was_rejected: bool,
+    /// Foot targets DDS refused to send (counted among `accepted`).
+    pub targets: SendStats,
 }
 
 impl CommandStats {
@@ -53,6 +87,14 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
 pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
     let (level, message) = if s.last_was_rejected {
         (WARN, format!("command rejected: {}", s.last_rejection))
+    } else if s.targets.failing {
+        (
+            WARN,
+            format!(
+                "foot target not sent: a subscriber is not acknowledging ({} not sent)",
+                s.targets.not_sent
+            ),
+        )
     } else if s.accepted == 0 {
         (OK, "no command yet".to_owned())
     } else {
@@ -68,8 +110,16 @@ pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStat
             kv("rejected", s.rejected),
             kv("stale", tracking_stale),
             kv("last_rejection", &s.last_rejection),
+            kv("not_sent", s.targets.not_sent),
         ],
     }
+}
+
+/// Sends of the tracking outputs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrackingOutputs {
+    pub model_error: SendStats,
+    pub joint_states: SendStats,
 }
 
 /// The tracking status: WARN while any body is stale, ERROR while the latest pose or
@@ -78,6 +128,7 @@ pub fn tracking_status(
     c: &TrackingCounts,
     stale: [bool; 3],
     last_invalid: bool,
+    outputs: &TrackingOutputs,
 ) -> DiagnosticStatus {
     let names = ["pelvis", "femur", "tibia"];
     let stale_names: Vec<&str> = names
@@ -90,6 +141,14 @@ pub fn tracking_status(
         (WARN, format!("stale: {}", stale_names.join(", ")))
     } else if last_invalid {
         (ERROR, format!("pose refused: {}", c.last_rejection))
+    } else if outputs.model_error.failing {
+        (
+            WARN,
+            format!(
+                "model_error not sent: a subscriber is not acknowledging ({} not sent)",
+                outputs.model_error.not_sent
+            ),
+        )
     } else {
         (OK, "tracking fresh".to_owned())
     };
@@ -107,6 +166,8 @@ pub fn tracking_status(
             kv("stale_samples", c.stale_samples),
             kv("unpaired", c.unpaired),
             kv("out_of_order", c.out_of_order),
+            kv("not_sent", outputs.model_error.not_sent),
+            kv("joint_states_not_sent", outputs.joint_states.not_sent),
         ],
     }
 }
@@ -148,12 +209,62 @@ mod tests {
     #[test]
     fn tracking_levels() {
         let c = TrackingCounts::default();
-        assert_eq!(tracking_status(&c, [false, true, false], false).level, WARN);
+        let o = TrackingOutputs::default();
         assert_eq!(
-            value(&tracking_status(&c, [false, true, false], false), "stale"),
+            tracking_status(&c, [false, true, false], false, &o).level,
+            WARN
+        );
+        assert_eq!(
+            value(
+                &tracking_status(&c, [false, true, false], false, &o),
+                "stale"
+            ),
             "femur"
         );
-        assert_eq!(tracking_status(&c, [false; 3], true).level, ERROR);
-        assert_eq!(tracking_status(&c, [false; 3], false).level, OK);
+        assert_eq!(tracking_status(&c, [false; 3], true, &o).level, ERROR);
+        assert_eq!(tracking_status(&c, [false; 3], false, &o).level, OK);
+    }
+
+    #[test]
+    fn a_run_of_unsent_samples_is_reported_once_and_counted() {
+        let mut s = SendStats::default();
+        assert_eq!(s.sent(), None);
+        assert!(s.not_sent());
+        assert!(!s.not_sent());
+        assert!(!s.not_sent());
+        assert_eq!(s.sent(), Some(3));
+        assert_eq!(s.sent(), None);
+        assert!(s.not_sent());
+        assert_eq!(s.not_sent, 4);
+    }
+
+    #[test]
+    fn unsent_outputs_warn_until_one_is_sent() {
+        let mut c = CommandStats::default();
+        c.accept();
+        c.targets.not_sent();
+        let st = commands_status(&c, false);
+        assert_eq!(st.level, WARN);
+        assert!(st.message.contains("not sent"), "{}", st.message);
+        assert_eq!(value(&st, "not_sent"), "1");
+        // A rejection names its field first; the unsent target is still counted.
+        c.reject("knee_gap", "below its limit");
+        assert!(commands_status(&c, false).message.contains("knee_gap"));
+        c.accept();
+        c.targets.sent();
+        let st = commands_status(&c, false);
+        assert_eq!((st.level, value(&st, "not_sent")), (OK, "1"));
+
+        let mut o = TrackingOutputs::default();
+        o.model_error.not_sent();
+        o.joint_states.not_sent();
+        o.joint_states.not_sent();
+        let st = tracking_status(&TrackingCounts::default(), [false; 3], false, &o);
+        assert_eq!(st.level, WARN);
+        assert_eq!(value(&st, "not_sent"), "1");
+        assert_eq!(value(&st, "joint_states_not_sent"), "2");
+        o.model_error.sent();
+        let st = tracking_status(&TrackingCounts::default(), [false; 3], false, &o);
+        assert_eq!(st.level, OK);
     }
 }

@@ -2,6 +2,7 @@
 //! parameter services), the event loop and shutdown. No decisions are made here; they
 //! are all in [`Core`].
 
+use std::cell::RefCell;
 use std::pin::pin;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -10,12 +11,14 @@ use futures::StreamExt;
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
 use ros2_client::{
     rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    WriteError,
 };
 use serde::Serialize;
 use tokio::sync::mpsc;
 
 use super::args::RosArgs;
 use super::core::Core;
+use super::diagnostics::SendStats;
 use super::messages::{
     DiagnosticArray, JointState, LegJointAngles, ModelError, PoseStamped, RosMessage, StringMsg,
 };
@@ -55,12 +58,12 @@ fn ros<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
     move |e| NodeError::Ros(format!("{what}: {e:?}"))
 }
 
-fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
+/// `when_full` only matters to publishers: what `publish` does while a matched reliable
+/// subscriber has left RustDDS's whole send window (8,192 samples) unacknowledged.
+fn qos(reliable: bool, transient_local: bool, depth: usize, when_full: WhenFull) -> QosProfile {
     QosProfile::publisher_default()
         .reliability(if reliable {
-            Reliability::Reliable {
-                when_full: WhenFull::DEFAULT,
-            }
+            Reliability::Reliable { when_full }
         } else {
             Reliability::BestEffort
         })
@@ -119,11 +122,68 @@ struct Outputs {
     joint_states: Publisher<JointState>,
     robot_description: Publisher<StringMsg>,
     diagnostics: Publisher<DiagnosticArray>,
+    /// Diagnostics cannot report their own failures; they are only logged.
+    diagnostics_sends: RefCell<SendStats>,
 }
 
-fn publish<M: Serialize + std::fmt::Debug>(p: &Publisher<M>, what: &str, m: M) {
-    if let Err(e) = p.publish(m) {
-        tracing::warn!("publishing {what} failed: {e:?}");
+impl Outputs {
+    fn diagnostics(&self, array: DiagnosticArray) {
+        let r = send(&self.diagnostics, array);
+        logged(
+            None,
+            &mut self.diagnostics_sends.borrow_mut(),
+            "/diagnostics",
+            r,
+        );
+    }
+
+    fn description(&self, urdf: String) {
+        if let Err(why) = send(&self.robot_description, StringMsg { data: urdf }) {
+            tracing::warn!("/robot_description not sent: {why}");
+        }
+    }
+}
+
+/// Publishes; `Err(why)` when DDS refused the sample (it is then dropped).
+fn send<M: Serialize>(p: &Publisher<M>, m: M) -> Result<(), String> {
+    p.publish(m).map_err(|e| match e {
+        WriteError::WouldBlock { .. } => {
+            "send window full: a reliable subscriber is not acknowledging".to_owned()
+        }
+        e => e.to_string(),
+    })
+}
+
+/// Counts the outcome and logs where a run of refused samples starts and ends (one line
+/// each, however long the run; the start on /rosout too). `true`: the output's state
+/// changed. `/diagnostics` itself logs to the node's log only (`node` None).
+fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(), String>) -> bool {
+    match r {
+        Ok(()) => match stats.sent() {
+            Some(n) => {
+                tracing::info!("{topic} sending again after {n} not sent");
+                true
+            }
+            None => false,
+        },
+        Err(why) => {
+            let first = stats.not_sent();
+            if first {
+                tracing::warn!(
+                    "{topic} not sent: {why} (counted on /diagnostics until it recovers)"
+                );
+                if let Some(node) = node {
+                    rosout!(
+                        *node,
+                        ros2_client::ros2::LogLevel::Warn,
+                        "{} not sent: {}",
+                        topic,
+                        why
+                    );
+                }
+            }
+            first
+        }
     }
 }
 
@@ -195,11 +255,16 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 .map_err(ros("creating a topic"))?
         }};
     }
-    let command_qos = qos(true, false, COMMAND_DEPTH);
-    let tracking_qos = qos(false, false, TRACKING_DEPTH);
-    let measure_qos = qos(true, false, TRACKING_DEPTH);
-    let output_qos = qos(true, false, OUTPUT_DEPTH);
-    let latched_qos = qos(true, true, 1);
+    // Outputs never wait for send-window space: the node has one thread, and a subscriber
+    // that stops acknowledging (a hung controller) must not hold up command checks, the
+    // other outputs or the staleness check; the sample is dropped and counted instead.
+    // The description is published only at start and on a parameter change, and dropping
+    // it would leave an outdated model latched, so it may wait (100 ms at most).
+    let command_qos = qos(true, false, COMMAND_DEPTH, WhenFull::Fail);
+    let tracking_qos = qos(false, false, TRACKING_DEPTH, WhenFull::Fail);
+    let measure_qos = qos(true, false, TRACKING_DEPTH, WhenFull::Fail);
+    let output_qos = qos(true, false, OUTPUT_DEPTH, WhenFull::Fail);
+    let latched_qos = qos(true, true, 1, WhenFull::DEFAULT);
 
     let angles_topic = topic!(LegJointAngles, &t.desired_joint_angles, command_qos);
     let states_topic = topic!(JointState, &t.desired_joint_states, command_qos);
@@ -243,21 +308,14 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         diagnostics: node
             .create_publisher(&diag_topic, Some(output_qos.clone()))
             .map_err(ros("publisher"))?,
+        diagnostics_sends: RefCell::default(),
     };
 
     let spinner = node.spinner().map_err(ros("spinner"))?;
     let spin = tokio::spawn(spinner.spin());
 
-    publish(
-        &out.robot_description,
-        "/robot_description",
-        StringMsg { data: core.urdf()? },
-    );
-    publish(
-        &out.diagnostics,
-        "/diagnostics",
-        core.diagnostics(Instant::now()),
-    );
+    out.description(core.urdf()?);
+    out.diagnostics(core.diagnostics(Instant::now()));
     tracing::info!(
         "leg_dh node up (domain {domain}): {} -> {}, tracking {} {} {}",
         topic_name(&t.desired_joint_angles),
@@ -304,18 +362,33 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 source,
                 e
             );
-            publish(
-                &out.diagnostics,
-                "/diagnostics",
-                core.diagnostics(Instant::now()),
-            );
+            out.diagnostics(core.diagnostics(Instant::now()));
         };
-        let on_pose = |core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
-            for (error, joints) in core.on_pose(body, &msg, Instant::now()) {
-                publish(&out.model_error, "model_error", error);
-                publish(&out.joint_states, "joint_states", joints);
+        let on_target = |node: &Node, out: &Outputs, core: &mut Core, target: PoseStamped| {
+            let r = send(&out.foot_target, target);
+            core.target_sent(r.is_ok());
+            if logged(Some(node), &mut core.commands.targets, "foot_target", r) {
+                out.diagnostics(core.diagnostics(Instant::now()));
             }
         };
+        let on_pose =
+            |node: &Node, core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
+                let mut changed = false;
+                for (error, joints) in core.on_pose(body, &msg, Instant::now()) {
+                    let r = send(&out.model_error, error);
+                    changed |= logged(Some(node), &mut core.outputs.model_error, "model_error", r);
+                    let r = send(&out.joint_states, joints);
+                    changed |= logged(
+                        Some(node),
+                        &mut core.outputs.joint_states,
+                        "joint_states",
+                        r,
+                    );
+                }
+                if changed {
+                    out.diagnostics(core.diagnostics(Instant::now()));
+                }
+            };
         let check_staleness = |node: &Node, out: &Outputs, core: &mut Core| {
             let now = Instant::now();
             if let Some(stale) = core.tick(now) {
@@ -329,7 +402,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 } else {
                     tracing::info!("tracking fresh");
                 }
-                publish(&out.diagnostics, "/diagnostics", core.diagnostics(now));
+                out.diagnostics(core.diagnostics(now));
             }
             let now = Instant::now();
             match core.next_tick(now) {
@@ -344,38 +417,38 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
-                        Ok(target) => publish(&out.foot_target, "foot_target", target),
+                        Ok(target) => on_target(&node, &out, &mut core, target),
                         Err(e) => reject(&node, &out, &core, "desired_joint_angles", &e),
                     },
                     Err(e) => tracing::warn!("desired_joint_angles: unreadable message: {e:?}"),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
-                        Ok(target) => publish(&out.foot_target, "foot_target", target),
+                        Ok(target) => on_target(&node, &out, &mut core, target),
                         Err(e) => reject(&node, &out, &core, "desired_joint_states", &e),
                     },
                     Err(e) => tracing::warn!("desired_joint_states: unreadable message: {e:?}"),
                 },
                 Some(r) = pelvis.next() => if let Ok((msg, _)) = r {
-                    on_pose(&mut core, &out, Body::Pelvis, msg);
+                    on_pose(&node, &mut core, &out, Body::Pelvis, msg);
                     staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
                 },
                 Some(r) = femur.next() => if let Ok((msg, _)) = r {
-                    on_pose(&mut core, &out, Body::Femur, msg);
+                    on_pose(&node, &mut core, &out, Body::Femur, msg);
                     staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
                 },
                 Some(r) = tibia.next() => if let Ok((msg, _)) = r {
-                    on_pose(&mut core, &out, Body::Tibia, msg);
+                    on_pose(&node, &mut core, &out, Body::Tibia, msg);
                     staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
                 },
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
-                _ = diag_timer.tick() => publish(&out.diagnostics, "/diagnostics", core.diagnostics(Instant::now())),
+                _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
                 Some(settings) = rx.recv() => {
                     let new_period = period(&settings);
                     let old_period = period(core.settings());
                     match core.reconfigure(settings).and_then(|_| core.urdf()) {
                         Ok(urdf) => {
-                            publish(&out.robot_description, "/robot_description", StringMsg { data: urdf });
+                            out.description(urdf);
                             if new_period != old_period {
                                 diag_timer = tokio::time::interval(new_period);
                             }
