@@ -20,27 +20,28 @@ pub const HARDWARE_ID: &str = "leg_dh";
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SendStats {
     pub not_sent: u64,
-    /// The latest sample was not sent.
-    pub failing: bool,
+    /// Samples refused since the last one that went out.
     run: u64,
 }
 
 impl SendStats {
+    /// The latest sample was not sent.
+    pub fn failing(&self) -> bool {
+        self.run > 0
+    }
+
     /// A sample went out. `Some(n)`: it ends a run of `n` that did not.
     pub fn sent(&mut self) -> Option<u64> {
-        let ended = self.failing.then_some(self.run);
-        self.failing = false;
+        let ended = self.failing().then_some(self.run);
         self.run = 0;
         ended
     }
 
     /// A sample was refused. `true`: it starts a run.
     pub fn not_sent(&mut self) -> bool {
-        let starts = !self.failing;
         self.not_sent += 1;
         self.run += 1;
-        self.failing = true;
-        starts
+        self.run == 1
     }
 }
 
@@ -87,7 +88,7 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
 pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
     let (level, message) = if s.last_was_rejected {
         (WARN, format!("command rejected: {}", s.last_rejection))
-    } else if s.targets.failing {
+    } else if s.targets.failing() {
         (
             WARN,
             format!(
@@ -141,7 +142,7 @@ pub fn tracking_status(
         (WARN, format!("stale: {}", stale_names.join(", ")))
     } else if last_invalid {
         (ERROR, format!("pose refused: {}", c.last_rejection))
-    } else if outputs.model_error.failing {
+    } else if outputs.model_error.failing() {
         (
             WARN,
             format!(

@@ -393,6 +393,13 @@ def find_status(array, kind):
     return None
 
 
+def commands_status(harness, start, pred, timeout):
+    """The first commands status from /diagnostics message `start` on that satisfies `pred`."""
+    msg = harness.col["diagnostics"].wait_for(
+        lambda a: (s := find_status(a, "command")) is not None and pred(s), timeout, start=start)
+    return find_status(msg, "command") if msg is not None else None
+
+
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
 

@@ -27,12 +27,6 @@ WINDOW = 8192
 EXTRA = 300
 
 
-def commands_status(harness, start, pred, timeout):
-    msg = harness.col["diagnostics"].wait_for(
-        lambda a: (s := lh.find_status(a, "command")) is not None and pred(s), timeout, start=start)
-    return lh.find_status(msg, "command") if msg is not None else None
-
-
 @pytest.fixture
 def stalled_subscriber(dds_ok, domain_id):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
@@ -88,19 +82,19 @@ def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_
     # of them, ~EXTRA / 10 s).
     start = len(harness.col["diagnostics"])
     harness.send_angles({"knee_flexion": float("nan")}, stamp=3_000_000_000)
-    r = commands_status(harness, start, lambda s: int(s["values"]["rejected"]) >= 1, 10.0)
+    r = lh.commands_status(harness, start, lambda s: int(s["values"]["rejected"]) >= 1, 10.0)
     took = time.monotonic() - flood_end
     assert r is not None, f"the NaN command sent after the flood was not diagnosed within 10 s\n{node.logs()}"
     print(f"NaN command diagnosed {took * 1000:.0f} ms after the flood ended")
     assert took < 1.0, f"the node took {took:.2f} s to answer with its send window full"
-    s = commands_status(harness, start, lambda s: int(s["values"].get("not_sent", "0")) >= EXTRA, 3.0)
+    s = lh.commands_status(harness, start, lambda s: int(s["values"].get("not_sent", "0")) >= EXTRA, 3.0)
     assert s is not None, f"no commands status counting {EXTRA} targets not sent: {r}\n{node.logs()}"
     not_sent = int(s["values"]["not_sent"])
     assert EXTRA <= not_sent <= EXTRA + 10, s  # a few may have been unacknowledged at the stop
     # The status says why while targets are not going out (the NaN's rejection came last).
     start = len(harness.col["diagnostics"])
     harness.send_angles({"knee_flexion": 1e-4}, stamp=3_000_000_001)
-    s = commands_status(harness, start, lambda s: "not sent" in s["message"], 3.0)
+    s = lh.commands_status(harness, start, lambda s: "not sent" in s["message"], 3.0)
     assert s is not None and s["level"] == lh.WARN, s
     not_sent += 1
     assert int(s["values"]["not_sent"]) == not_sent, s
@@ -118,7 +112,7 @@ def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_
         answered = harness.command({"knee_flexion": 1e-4}, stamp=4_000_000_000 + k, timeout=0.2)
     assert answered is not None, f"no foot target within 15 s of the reader resuming\n{node.logs()}"
     start = len(harness.col["diagnostics"])
-    ok = commands_status(harness, start, lambda s: s["level"] == lh.OK, 3.0)
+    ok = lh.commands_status(harness, start, lambda s: s["level"] == lh.OK, 3.0)
     # (Retries sent before the resumed reader's first acknowledgement may add to the count.)
     assert ok is not None and int(ok["values"]["not_sent"]) >= not_sent, ok
 

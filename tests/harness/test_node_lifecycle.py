@@ -69,12 +69,12 @@ def test_start_stop_restart_under_one_harness(harness, node_factory, params_file
 def test_a_signal_during_a_command_flood_stops_the_node(harness, node_factory, params_file, sig):
     """Shutdown under load: the signal goes out while commands are still arriving and being
     answered, and the node must still stop cleanly (exit 0, within STOP_WITHIN) rather than
-    keep serving its backlog or hang. One try per signal, each with a fresh harness: a flood
-    into a restarted node can start before the harness's reader has matched the new writer,
-    which then counts it as a reader that acknowledges nothing (see test_node_backpressure.py
-    for what the node does then), a different matter. (The node's signal listeners are
-    registered once, before its event loop; this test passes with the earlier per-turn
-    `ctrl_c()` too, so it does not single out that race, only the outcome.)"""
+    keep serving its backlog or hang. One try per signal, each with a fresh harness: after a
+    flood into a restarted node the harness's reader can, rarely, stop accepting the node's
+    repairs and acknowledge nothing more (a capture is described in the issue note; see
+    test_node_backpressure.py for what the node does then), a different matter. (The node's
+    signal listeners are registered once, before its event loop; this test passes with the
+    earlier per-turn `ctrl_c()` too, so it does not single out that race, only the outcome.)"""
     node = node_factory(params_file)
     harness.handshake(timeout=15)
     targets = harness.col["foot_target"]

@@ -43,12 +43,6 @@ def send_bad(harness, spec, stamp):
         harness.send_angles(spec["angles"], stamp=stamp, procedure=spec.get("procedure", ""))
 
 
-def commands_status(harness, start, pred, timeout):
-    msg = harness.col["diagnostics"].wait_for(
-        lambda a: (s := lh.find_status(a, "command")) is not None and pred(s), timeout, start=start)
-    return lh.find_status(msg, "command") if msg is not None else None
-
-
 def counters(s):
     return int(s["values"]["accepted"]), int(s["values"]["rejected"])
 
@@ -64,7 +58,7 @@ def baseline_status(harness):
     """The commands status after a first accepted command (its counters as the baseline)."""
     start = len(harness.col["diagnostics"])
     assert harness.command({"knee_flexion": 0.001}, stamp=5_000_000_001) is not None
-    s = commands_status(harness, start, lambda s: int(s["values"].get("accepted", "0")) >= 1, 3.0)
+    s = lh.commands_status(harness, start, lambda s: int(s["values"].get("accepted", "0")) >= 1, 3.0)
     assert s is not None, "no /diagnostics commands status within 3 s (1 Hz expected)"
     for key in ("accepted", "rejected", "last_rejection"):
         assert key in s["values"], f"commands status has no '{key}': {s}"
@@ -81,7 +75,7 @@ def test_bad_command_is_refused_and_diagnosed(harness, node, case, urdf_of, para
     t_sent = lh.time.monotonic()
     send_bad(harness, spec, stamp=6_000_000_007)
     # The rejection is published at once (not only at the 1 Hz tick).
-    s = commands_status(harness, d_start, lambda s: int(s["values"]["rejected"]) > rej0, 1.5)
+    s = lh.commands_status(harness, d_start, lambda s: int(s["values"]["rejected"]) > rej0, 1.5)
     t_diag = lh.time.monotonic() - t_sent
     assert s is not None, f"no /diagnostics with rejected > {rej0} within 1.5 s"
     assert s["level"] == lh.WARN, f"level {s['level']} (want WARN=1): {s}"
@@ -100,7 +94,7 @@ def test_bad_command_is_refused_and_diagnosed(harness, node, case, urdf_of, para
     oracle = lh.Oracle(urdf_of(params_file))
     p_ref, _ = oracle.foot(good)
     assert np.max(np.abs(lh.pose_arrays(msg)[0] - p_ref)) < 1e-9
-    s = commands_status(harness, d_start, lambda s: counters(s)[0] > acc0, 2.5)
+    s = lh.commands_status(harness, d_start, lambda s: counters(s)[0] > acc0, 2.5)
     assert s is not None and counters(s) == (acc0 + 1, rej0 + 1), s
 
 
@@ -110,7 +104,7 @@ def test_per_field_checks_run_before_the_step_limit(harness, node):
     _, rej0 = counters(base)
     d_start = len(harness.col["diagnostics"])
     harness.send_angles({"hip_flexion": 1.5, "knee_flexion": 3.0}, stamp=8_000_000_000)
-    s = commands_status(harness, d_start, lambda s: counters(s)[1] > rej0, 1.5)
+    s = lh.commands_status(harness, d_start, lambda s: counters(s)[1] > rej0, 1.5)
     assert s is not None
     assert "knee_flexion" in s["values"]["last_rejection"], s
     assert "max_foot_step" not in s["values"]["last_rejection"], s
