@@ -1,4 +1,5 @@
-//! The URDF of the configured leg, derived from the same DH table as the model.
+//! The URDF of the configured leg and its TF transforms, both from one [`LinkTree`]
+//! derived from the same DH table as the model.
 //!
 //! Each DH link `Rz(θ)·Tz(d)·Tx(a)·Rx(α)` becomes one URDF joint: its fixed part before
 //! the motion (`Rz(q0)` for a revolute link, `Rz(θ)·Tz(q0)` for a prismatic one) goes into
@@ -18,10 +19,12 @@ use crate::config::LegConfig;
 use crate::model::dh::{rot_x, rot_z};
 use crate::model::joints::{ANATOMICAL_SIGN, STRAIGHT_LEG_DH};
 use crate::model::leg::{mirror, pelvis_from_w};
-use crate::model::{Joint, JointKind, Side};
+use crate::model::{Anatomical, Joint, JointKind, JointLimits, Leg, Limit, Side, JOINT_COUNT};
 
 /// Name of the generated robot.
 pub const ROBOT_NAME: &str = "leg_9dof";
+/// The URDF root link: REP 103 (x anterior, y left, z up) at the hip centre.
+pub const ROOT_LINK: &str = "pelvis";
 const BONE: &str = "bone";
 const ZERO_INERTIAL: &str = "\n    <inertial>\n      <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n      <mass value=\"0\"/>\n      <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/>\n    </inertial>";
 
@@ -34,20 +37,27 @@ pub enum UrdfError {
 }
 
 /// The child link each canonical joint moves.
-fn child_link(joint: Joint) -> String {
+fn child_link(joint: Joint) -> &'static str {
     match joint {
-        Joint::HipRotation => "femur".to_owned(),
-        Joint::KneeRotation => "tibia".to_owned(),
-        j => format!("{}_link", j.name()),
+        Joint::BodyAlign => "body_align_link",
+        Joint::HipFlexion => "hip_flexion_link",
+        Joint::HipAdduction => "hip_adduction_link",
+        Joint::HipRotation => "femur",
+        Joint::KneeFlexion => "knee_flexion_link",
+        Joint::KneeSliding => "knee_sliding_link",
+        Joint::KneeVarus => "knee_varus_link",
+        Joint::KneeMedial => "knee_medial_link",
+        Joint::KneeGap => "knee_gap_link",
+        Joint::KneeRotation => "tibia",
     }
 }
 
-/// Fixed frames inserted after a joint: (after joint, link name).
-fn marker_after(joint: Joint) -> Option<&'static str> {
+/// Fixed frames inserted after a joint: (link name, fixed joint name).
+fn marker_after(joint: Joint) -> Option<(&'static str, &'static str)> {
     match joint {
-        Joint::HipRotation => Some("knee"),
-        Joint::KneeGap => Some("tibia_top"),
-        Joint::KneeRotation => Some("foot"),
+        Joint::HipRotation => Some(("knee", "knee_frame")),
+        Joint::KneeGap => Some(("tibia_top", "tibia_top_frame")),
+        Joint::KneeRotation => Some(("foot", "foot_frame")),
         _ => None,
     }
 }
@@ -95,19 +105,275 @@ fn shaft(tip: Vector3<f64>, radius: f64) -> Visual {
     )
 }
 
-fn fixed_joint(parent: &str, child: &str, origin: &IsometryMatrix3<f64>) -> UJoint {
+/// How a URDF joint moves its child link relative to the joint origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Motion {
+    Fixed,
+    /// A rotation about the joint's z axis by `axis_sign` times the anatomical value of
+    /// `joint` (the URDF axis is `0 0 axis_sign`).
+    Revolute {
+        joint: Joint,
+        axis_sign: f64,
+        limit: Limit,
+    },
+    /// A translation along the joint's z axis by `axis_sign` times the anatomical value
+    /// of `joint`.
+    Prismatic {
+        joint: Joint,
+        axis_sign: f64,
+        limit: Limit,
+    },
+}
+
+impl Motion {
+    /// The canonical joint whose value drives this motion (`None` when fixed).
+    pub fn joint(&self) -> Option<Joint> {
+        match *self {
+            Motion::Fixed => None,
+            Motion::Revolute { joint, .. } | Motion::Prismatic { joint, .. } => Some(joint),
+        }
+    }
+}
+
+/// One URDF joint: the child link's pose in the parent link is `origin · motion(value)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UrdfJoint {
+    pub name: &'static str,
+    pub parent: &'static str,
+    pub child: &'static str,
+    pub origin: IsometryMatrix3<f64>,
+    pub motion: Motion,
+}
+
+impl UrdfJoint {
+    /// The child link's pose in the parent link for the anatomical joint values `anat`
+    /// (a fixed joint ignores them).
+    #[inline]
+    pub fn transform(&self, anat: &Anatomical) -> IsometryMatrix3<f64> {
+        match self.motion {
+            Motion::Fixed => self.origin,
+            Motion::Revolute {
+                joint, axis_sign, ..
+            } => self.origin * rot_z(axis_sign * anat.get(joint)),
+            Motion::Prismatic {
+                joint, axis_sign, ..
+            } => self.origin * Translation3::new(0.0, 0.0, axis_sign * anat.get(joint)),
+        }
+    }
+}
+
+/// The URDF link tree of one leg, built once: the single list of joints from which both
+/// the URDF text and the TF transforms (as robot_state_publisher would publish them) come.
+///
+/// Joints are in URDF order (each joint's parent appears before it), rooted at
+/// [`ROOT_LINK`]. The moving joints are the ten canonical ones, in DH order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkTree {
+    side: Side,
+    joints: Vec<UrdfJoint>,
+}
+
+impl LinkTree {
+    /// The tree of a configured leg (its side, lengths and joint limits).
+    pub fn from_config(config: &LegConfig) -> Result<Self, UrdfError> {
+        Ok(Self::new(&config.leg()?, &config.limits))
+    }
+
+    /// The tree of `leg`, with `limits` on its moving joints.
+    pub fn new(leg: &Leg, limits: &JointLimits) -> Self {
+        let side = leg.side();
+        let oriented = |t: IsometryMatrix3<f64>| match side {
+            Side::Right => t,
+            Side::Left => mirror(&t),
+        };
+        // A mirrored revolute joint turns the other way about z (M·Rz(θ)·M = Rz(−θ)).
+        let revolute_mirror = match side {
+            Side::Right => 1.0,
+            Side::Left => -1.0,
+        };
+
+        let mut joints = Vec::with_capacity(JOINT_COUNT + 3);
+        let mut parent = ROOT_LINK;
+        // Pose of DH frame i−1 in the current parent link, still to be applied.
+        let mut pending = pelvis_from_w();
+
+        for (joint, dh) in Joint::ALL.iter().zip(leg.links()) {
+            let i = joint.index();
+            let limit = limits.get(*joint);
+            let (before, after, motion) = match dh.kind {
+                JointKind::Revolute => (
+                    IsometryMatrix3::from_parts(
+                        Translation3::identity(),
+                        rot_z(STRAIGHT_LEG_DH[i]),
+                    ),
+                    IsometryMatrix3::from_parts(
+                        Translation3::new(0.0, 0.0, dh.d),
+                        Rotation3::identity(),
+                    ) * IsometryMatrix3::from_parts(
+                        Translation3::new(dh.a, 0.0, 0.0),
+                        rot_x(dh.alpha),
+                    ),
+                    Motion::Revolute {
+                        joint: *joint,
+                        axis_sign: ANATOMICAL_SIGN[i] * revolute_mirror,
+                        limit,
+                    },
+                ),
+                JointKind::Prismatic => (
+                    IsometryMatrix3::from_parts(
+                        Translation3::new(0.0, 0.0, STRAIGHT_LEG_DH[i]),
+                        rot_z(dh.theta),
+                    ),
+                    IsometryMatrix3::from_parts(Translation3::new(dh.a, 0.0, 0.0), rot_x(dh.alpha)),
+                    // The mirror keeps z's sign along a translation.
+                    Motion::Prismatic {
+                        joint: *joint,
+                        axis_sign: ANATOMICAL_SIGN[i],
+                        limit,
+                    },
+                ),
+            };
+            // `pending` starts as the pelvis → W offset, which is not mirrored: W keeps its
+            // physical axes for both sides and only the DH chain inside it is.
+            let child = child_link(*joint);
+            joints.push(UrdfJoint {
+                name: joint.name(),
+                parent,
+                child,
+                origin: pending * oriented(before),
+                motion,
+            });
+            pending = oriented(after);
+            parent = child;
+
+            if let Some((marker, name)) = marker_after(*joint) {
+                joints.push(UrdfJoint {
+                    name,
+                    parent,
+                    child: marker,
+                    origin: pending,
+                    motion: Motion::Fixed,
+                });
+                parent = marker;
+                pending = IsometryMatrix3::identity();
+            }
+        }
+        Self { side, joints }
+    }
+
+    pub fn side(&self) -> Side {
+        self.side
+    }
+
+    /// Every joint, fixed and moving, in URDF order.
+    pub fn joints(&self) -> &[UrdfJoint] {
+        &self.joints
+    }
+
+    /// The pose of the model frame W in the root link [`ROOT_LINK`] (`T_pelvis_W`): a
+    /// tracked `T_tracker_W` becomes the root's pose `T_tracker_W · root_from_w()⁻¹`.
+    pub fn root_from_w(&self) -> IsometryMatrix3<f64> {
+        pelvis_from_w()
+    }
+
+    /// (parent, child, child's pose in parent) of every fixed joint: what
+    /// robot_state_publisher sends on `/tf_static`.
+    pub fn fixed(&self) -> impl Iterator<Item = (&str, &str, IsometryMatrix3<f64>)> + '_ {
+        self.joints
+            .iter()
+            .filter(|j| matches!(j.motion, Motion::Fixed))
+            .map(|j| (j.parent, j.child, j.origin))
+    }
+
+    /// Calls `f(parent, child, child's pose in parent)` for every moving joint at the
+    /// anatomical values `anat`, in DH order: what robot_state_publisher sends on `/tf`.
+    pub fn moving(&self, anat: &Anatomical, mut f: impl FnMut(&str, &str, &IsometryMatrix3<f64>)) {
+        for j in self
+            .joints
+            .iter()
+            .filter(|j| !matches!(j.motion, Motion::Fixed))
+        {
+            f(j.parent, j.child, &j.transform(anat));
+        }
+    }
+
+    /// The URDF robot of this tree.
+    pub fn robot(&self) -> Robot {
+        let mut links = vec![link(
+            ROOT_LINK,
+            vec![visual(
+                IsometryMatrix3::identity(),
+                Geometry::Sphere { radius: 0.025 },
+            )],
+        )];
+        links.extend(
+            self.joints
+                .iter()
+                .map(|j| link(j.child, self.visuals(j.child))),
+        );
+        Robot {
+            name: ROBOT_NAME.to_owned(),
+            version: None,
+            links,
+            joints: self.joints.iter().map(urdf_joint).collect(),
+            materials: vec![Material {
+                name: BONE.to_owned(),
+                color: Some(Color {
+                    rgba: Vec4([0.89, 0.85, 0.79, 1.0]),
+                }),
+                texture: None,
+            }],
+        }
+    }
+
+    /// What a link looks like (the root's sphere is added by [`LinkTree::robot`]).
+    fn visuals(&self, link: &str) -> Vec<Visual> {
+        match link {
+            // The bone shafts run from the link origin to the next joint.
+            "femur" | "tibia" => self
+                .joints
+                .iter()
+                .filter(|j| j.parent == link)
+                .map(|j| shaft(j.origin.translation.vector, 0.018))
+                .collect(),
+            "knee" => vec![visual(
+                IsometryMatrix3::identity(),
+                Geometry::Sphere { radius: 0.03 },
+            )],
+            "foot" => vec![visual(
+                // The foot points anterior (−y of DH frame 10) with the sole below (+z).
+                IsometryMatrix3::translation(0.0, -0.06, 0.06),
+                Geometry::Box {
+                    size: Vec3([0.09, 0.24, 0.03]),
+                },
+            )],
+            _ => Vec::new(),
+        }
+    }
+}
+
+fn urdf_joint(j: &UrdfJoint) -> UJoint {
+    let (joint_type, axis, limit) = match j.motion {
+        Motion::Fixed => (JointType::Fixed, Axis::default(), JointLimit::default()),
+        Motion::Revolute {
+            axis_sign, limit, ..
+        } => (JointType::Revolute, z_axis(axis_sign), urdf_limit(limit)),
+        Motion::Prismatic {
+            axis_sign, limit, ..
+        } => (JointType::Prismatic, z_axis(axis_sign), urdf_limit(limit)),
+    };
     UJoint {
-        name: format!("{child}_frame"),
-        joint_type: JointType::Fixed,
-        origin: pose(origin),
+        name: j.name.to_owned(),
+        joint_type,
+        origin: pose(&j.origin),
         parent: LinkName {
-            link: parent.to_owned(),
+            link: j.parent.to_owned(),
         },
         child: LinkName {
-            link: child.to_owned(),
+            link: j.child.to_owned(),
         },
-        axis: Axis::default(),
-        limit: JointLimit::default(),
+        axis,
+        limit,
         calibration: None,
         dynamics: None,
         mimic: None,
@@ -115,127 +381,24 @@ fn fixed_joint(parent: &str, child: &str, origin: &IsometryMatrix3<f64>) -> UJoi
     }
 }
 
+fn z_axis(sign: f64) -> Axis {
+    Axis {
+        xyz: Vec3([0.0, 0.0, sign]),
+    }
+}
+
+/// A human leg has no motor: effort and velocity are 0 (URDF requires them).
+fn urdf_limit(limit: Limit) -> JointLimit {
+    JointLimit {
+        lower: limit.lower,
+        upper: limit.upper,
+        ..JointLimit::default()
+    }
+}
+
 /// The URDF robot of a configured leg.
 pub fn robot(config: &LegConfig) -> Result<Robot, UrdfError> {
-    let leg = config.leg()?;
-    let side = leg.side();
-    let oriented = |t: IsometryMatrix3<f64>| match side {
-        Side::Right => t,
-        Side::Left => mirror(&t),
-    };
-    // A mirrored revolute joint turns the other way about z (M·Rz(θ)·M = Rz(−θ)).
-    let revolute_mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
-
-    let mut links = vec![link(
-        "pelvis",
-        vec![visual(
-            IsometryMatrix3::identity(),
-            Geometry::Sphere { radius: 0.025 },
-        )],
-    )];
-    let mut joints = Vec::new();
-    let mut parent = "pelvis".to_owned();
-    // Pose of DH frame i−1 in the current parent link, still to be applied.
-    let mut pending = pelvis_from_w();
-
-    for (joint, dh) in Joint::ALL.iter().zip(leg.links()) {
-        let i = joint.index();
-        let (before, after, axis_sign) = match dh.kind {
-            JointKind::Revolute => (
-                IsometryMatrix3::from_parts(Translation3::identity(), rot_z(STRAIGHT_LEG_DH[i])),
-                IsometryMatrix3::from_parts(
-                    Translation3::new(0.0, 0.0, dh.d),
-                    Rotation3::identity(),
-                ) * IsometryMatrix3::from_parts(Translation3::new(dh.a, 0.0, 0.0), rot_x(dh.alpha)),
-                ANATOMICAL_SIGN[i] * revolute_mirror,
-            ),
-            JointKind::Prismatic => (
-                IsometryMatrix3::from_parts(
-                    Translation3::new(0.0, 0.0, STRAIGHT_LEG_DH[i]),
-                    rot_z(dh.theta),
-                ),
-                IsometryMatrix3::from_parts(Translation3::new(dh.a, 0.0, 0.0), rot_x(dh.alpha)),
-                ANATOMICAL_SIGN[i],
-            ),
-        };
-        // `pending` starts as the pelvis → W offset, which is not mirrored: W keeps its
-        // physical axes for both sides and only the DH chain inside it is.
-        let origin = pending * oriented(before);
-        let limit = config.limits.get(*joint);
-        let child = child_link(*joint);
-        joints.push(UJoint {
-            name: joint.name().to_owned(),
-            joint_type: match dh.kind {
-                JointKind::Revolute => JointType::Revolute,
-                JointKind::Prismatic => JointType::Prismatic,
-            },
-            origin: pose(&origin),
-            parent: LinkName {
-                link: parent.clone(),
-            },
-            child: LinkName {
-                link: child.clone(),
-            },
-            axis: Axis {
-                xyz: Vec3([0.0, 0.0, axis_sign]),
-            },
-            // A human leg has no motor: effort and velocity are 0 (URDF requires them).
-            limit: JointLimit {
-                lower: limit.lower,
-                upper: limit.upper,
-                ..JointLimit::default()
-            },
-            calibration: None,
-            dynamics: None,
-            mimic: None,
-            safety_controller: None,
-        });
-        pending = oriented(after);
-        let mut shafts = Vec::new();
-        if matches!(joint, Joint::HipRotation | Joint::KneeRotation) {
-            shafts.push(shaft(pending.translation.vector, 0.018));
-        }
-        links.push(link(&child, shafts));
-        parent = child;
-
-        if let Some(marker) = marker_after(*joint) {
-            joints.push(fixed_joint(&parent, marker, &pending));
-            let marker_visual = match marker {
-                "knee" => vec![visual(
-                    IsometryMatrix3::identity(),
-                    Geometry::Sphere { radius: 0.03 },
-                )],
-                "foot" => vec![visual(
-                    // The foot points anterior (−y of DH frame 10) with the sole below (+z).
-                    IsometryMatrix3::translation(0.0, -0.06, 0.06),
-                    Geometry::Box {
-                        size: Vec3([0.09, 0.24, 0.03]),
-                    },
-                )],
-                _ => Vec::new(),
-            };
-            links.push(link(marker, marker_visual));
-            parent = marker.to_owned();
-            pending = IsometryMatrix3::identity();
-        }
-    }
-
-    Ok(Robot {
-        name: ROBOT_NAME.to_owned(),
-        version: None,
-        links,
-        joints,
-        materials: vec![Material {
-            name: BONE.to_owned(),
-            color: Some(Color {
-                rgba: Vec4([0.89, 0.85, 0.79, 1.0]),
-            }),
-            texture: None,
-        }],
-    })
+    Ok(LinkTree::from_config(config)?.robot())
 }
 
 /// The URDF text of a configured leg, with a header saying where it came from.

@@ -1,5 +1,5 @@
-//! FK and the Jacobian allocate nothing per call: a counting allocator watches this
-//! thread while they run 1,000 times.
+//! FK, the Jacobian and the URDF link transforms allocate nothing per call: a counting
+//! allocator watches this thread while they run 1,000 times.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -49,5 +49,32 @@ fn kinematics_calls_do_not_allocate() {
         after - before,
         0,
         "allocations during 1,000 FK + Jacobian calls"
+    );
+}
+
+#[test]
+fn link_tree_transforms_do_not_allocate() {
+    let leg = leg_dh::model::Leg::new(leg_dh::model::Side::Left, 0.453, 0.372).unwrap();
+    let limits = leg_dh::config::LegConfig::builtin().limits;
+    let tree = leg_dh::urdf::LinkTree::new(&leg, &limits);
+    let mut anat =
+        leg_dh::model::Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]);
+    let before = ALLOCATIONS.with(|c| c.get());
+    let mut sink = 0.0;
+    for i in 0..1000 {
+        anat.0[4] += 1e-4 * i as f64;
+        tree.moving(&anat, |parent, child, t| {
+            sink += t.translation.z + (parent.len() + child.len()) as f64;
+        });
+        for (_, _, t) in tree.fixed() {
+            sink += t.translation.x;
+        }
+    }
+    let after = ALLOCATIONS.with(|c| c.get());
+    assert!(sink.is_finite());
+    assert_eq!(
+        after - before,
+        0,
+        "allocations during 1,000 link-tree passes"
     );
 }
