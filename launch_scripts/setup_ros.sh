@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs real ROS 2 Kilted rclpy (PyPI wheels) into .venv/ at the repository root and
-# builds msg/ (the leg_msgs interface package) for rclpy, idempotently, on a fresh Debian 12
-# machine. Afterwards:   . launch_scripts/env.sh
+# builds msg/ (the leg_msgs interface package) and msg/tf2_msgs (TFMessage, which no wheel
+# ships) for rclpy, idempotently, on a fresh Debian 12 machine. Afterwards:
+#   . launch_scripts/env.sh
 #
 # usage: launch_scripts/setup_ros.sh [--force]     (--force: redo the pip step and the build)
 #
@@ -13,9 +14,15 @@
 #   4. The wheels' exported CMake files name the build machine's Python
 #      (/opt/python/cp311-cp311/...): rewritten to this venv's Python and numpy include dirs.
 #   5. cmake build of msg/ in .venv/build/leg_msgs, installed to .venv/leg_msgs_install;
-#      stamp .venv/leg_msgs_install/.stamp (hash of msg/, the package list, the cmake args,
-#      numpy's version).
-#   6. Check: import rclpy and leg_msgs.msg, serialize a ModelError (no DDS traffic).
+#      stamp .venv/leg_msgs_install/.stamp (hash of msg/ less msg/tf2_msgs, the package
+#      list, the cmake args, numpy's version).
+#   6. cmake build of msg/tf2_msgs in .venv/build/tf2_msgs, installed into .venv itself
+#      beside the wheels' packages (so any Python of the venv imports it, as if a wheel had
+#      installed it); the files it installed are listed in .venv/build/tf2_msgs.installed
+#      and removed before a rebuild; stamp .venv/share/tf2_msgs/.stamp. Skipped if another
+#      install already provides tf2_msgs there.
+#   7. Check: import rclpy, leg_msgs.msg and tf2_msgs.msg, serialize a ModelError and a
+#      TFMessage (no DDS traffic).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -25,7 +32,7 @@ force=0
 case "${1:-}" in
   --force) force=1 ;;
   "") ;;
-  -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+  -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
   *) echo "setup_ros: unknown argument: $1 (use --force or nothing)" >&2; exit 2 ;;
 esac
 
@@ -161,7 +168,7 @@ cmake_args=(
   -DBUILD_TESTING=OFF
 )
 build_want() {
-  { find msg -type f ! -name '*~' -print0 | sort -z | xargs -0 sha256sum
+  { find msg -path msg/tf2_msgs -prune -o -type f ! -name '*~' -print0 | sort -z | xargs -0 sha256sum
     cat "$pip_stamp_file"; printf '%s\n' "${cmake_args[@]}"
     "$py" -c 'import numpy; print("numpy", numpy.__version__)'; } | sha256sum | cut -d' ' -f1
 }
@@ -196,7 +203,68 @@ step_build() {
   echo "$want" > "$stamp"
 }
 
-# --- 6. check ------------------------------------------------------------------------------
+# --- 6. build msg/tf2_msgs into the venv ---------------------------------------------------
+tf_src="msg/tf2_msgs"
+tf_build_dir="$venv/build/tf2_msgs"
+tf_manifest="$venv/build/tf2_msgs.installed"
+tf_stamp="$venv/share/tf2_msgs/.stamp"
+tf_cmake_args=(
+  -DCMAKE_BUILD_TYPE=Release
+  -DCMAKE_INSTALL_PREFIX="$venv"
+  -DPython3_EXECUTABLE="$py"
+  -DPython3_FIND_VIRTUALENV=ONLY
+  -DBUILD_TESTING=OFF
+)
+tf_want() {
+  { find "$tf_src" -type f ! -name '*~' -print0 | sort -z | xargs -0 sha256sum
+    cat "$pip_stamp_file"; printf '%s\n' "${tf_cmake_args[@]}"
+    "$py" -c 'import numpy; print("numpy", numpy.__version__)'; } | sha256sum | cut -d' ' -f1
+}
+# Removes what the last build installed into the venv: the paths of CMake's install
+# manifest, only those inside the venv.
+tf_uninstall() {
+  local f
+  [ -f "$tf_manifest" ] || return 0
+  while IFS= read -r f; do
+    case "$f" in "$venv"/*) rm -f -- "$f" ;; esac
+  done < "$tf_manifest"
+  rm -f -- "$tf_manifest" "$tf_stamp"
+}
+step_build_tf2() {
+  local want logf="$venv/build/tf2_msgs.log" jobs
+  # Never overwrite a tf2_msgs this script did not install (a future wheel, say).
+  if [ -f "$venv/share/tf2_msgs/package.xml" ] && [ ! -f "$tf_manifest" ]; then
+    log "tf2_msgs: provided by another install in .venv, not built"
+    return
+  fi
+  want="$(tf_want)"
+  if [ "$force" -eq 0 ] && [ "$(cat "$tf_stamp" 2>/dev/null)" = "$want" ] &&
+     [ -d "$venv/lib/python3.11/site-packages/tf2_msgs/msg" ]; then
+    log "tf2_msgs: up to date (.venv)"
+    return
+  fi
+  log "building tf2_msgs: cmake -S $tf_src -B ${tf_build_dir#"$root"/}, install into .venv (log: ${logf#"$root"/})"
+  tf_uninstall
+  rm -rf "$tf_build_dir"
+  mkdir -p "$tf_build_dir"
+  # Claims .venv's tf2_msgs before anything is installed, so that a failed install is
+  # rebuilt over next time rather than taken for another install's.
+  : > "$tf_manifest"
+  jobs="$(nproc 2>/dev/null || echo 2)"
+  if ! (
+    ros_build_env
+    cmake -S "$tf_src" -B "$tf_build_dir" "${tf_cmake_args[@]}"
+    cmake --build "$tf_build_dir" -j"$jobs"
+    cmake --install "$tf_build_dir"
+  ) >"$logf" 2>&1; then
+    tail -40 "$logf" >&2
+    die "tf2_msgs build failed (full log: $logf)"
+  fi
+  cp "$tf_build_dir/install_manifest.txt" "$tf_manifest"
+  echo "$want" > "$tf_stamp"
+}
+
+# --- 7. check ------------------------------------------------------------------------------
 step_check() {
   # Imports and serializes only: rclpy.init() is not called, so nothing speaks DDS here.
   (
@@ -206,15 +274,22 @@ step_check() {
 import rclpy  # noqa: F401
 from rclpy.serialization import deserialize_message, serialize_message
 import leg_msgs.msg
+import tf2_msgs.msg
+from geometry_msgs.msg import TransformStamped
 from leg_msgs.msg import LegJointAngles, ModelError
+from tf2_msgs.msg import TFMessage
 
 m = ModelError(knee_error_norm=0.001, out_of_limits=["knee_gap"])
 m.measured_angles = LegJointAngles(knee_flexion=1.5, procedure="full")
 back = deserialize_message(serialize_message(m), ModelError)
 assert back == m, (back, m)
+tf = TFMessage(transforms=[TransformStamped(child_frame_id="femur")])
+back = deserialize_message(serialize_message(tf), TFMessage)
+assert back == tf, (back, tf)
 print("setup_ros: check: rclpy + leg_msgs import and serialize OK:", leg_msgs.msg.__file__)
+print("setup_ros: check: tf2_msgs import and serialize OK:", tf2_msgs.msg.__file__)
 EOF
-  ) || die "check failed: . launch_scripts/env.sh && python3 -c 'import rclpy, leg_msgs.msg'"
+  ) || die "check failed: . launch_scripts/env.sh && python3 -c 'import rclpy, leg_msgs.msg, tf2_msgs.msg'"
 }
 
 timed "1 Debian packages" step_apt
@@ -222,5 +297,6 @@ timed "2 venv" step_venv
 timed "3 pip (ROS wheels, mcap, ...)" step_pip
 timed "4 rewrite wheel CMake paths" step_cmake_paths
 timed "5 build msg/ (leg_msgs)" step_build
-timed "6 check import" step_check
+timed "6 build msg/tf2_msgs" step_build_tf2
+timed "7 check import" step_check
 printf 'setup_ros: %-34s %7.1f s\n' "total" "$(awk -v a="$t_start" -v b="$(now_ns)" 'BEGIN{print (b-a)/1e9}')"

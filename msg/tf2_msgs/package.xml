@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tf2_msgs</name>
+  <version>0.1.0</version>
+  <description>
+    The TFMessage of ROS 2's tf2_msgs (geometry_msgs/TransformStamped[] transforms), the
+    type of /tf and /tf_static, for rclpy installed from PyPI wheels, which ship no
+    tf2_msgs. Only this message: the rest of tf2_msgs (TF2Error, FrameGraph,
+    LookupTransform) is not built. In a ROS 2 install, use the distribution's tf2_msgs.
+  </description>
+  <maintainer email="leg_dh@example.invalid">leg_dh maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>geometry_msgs</depend>
+
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
