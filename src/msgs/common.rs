@@ -1,5 +1,5 @@
 //! The standard message types (builtin_interfaces, std_msgs, geometry_msgs,
-//! sensor_msgs, diagnostic_msgs) the crate uses.
+//! sensor_msgs, diagnostic_msgs, tf2_msgs) the crate uses.
 
 use serde::{Deserialize, Serialize};
 
@@ -173,6 +173,46 @@ impl PoseStamped {
     }
 }
 
+/// `geometry_msgs/msg/Transform`: the child frame's pose in the parent frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+ros_message!(
+    Transform,
+    "geometry_msgs/msg/Transform",
+    [("translation", "Vector3"), ("rotation", "Quaternion")]
+);
+
+/// `geometry_msgs/msg/TransformStamped`: `child_frame_id`'s pose in `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+ros_message!(
+    TransformStamped,
+    "geometry_msgs/msg/TransformStamped",
+    [
+        ("header", "std_msgs/Header"),
+        ("child_frame_id", "string"),
+        ("transform", "Transform")
+    ]
+);
+
+/// `tf2_msgs/msg/TFMessage`, what `/tf` and `/tf_static` carry.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TFMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+ros_message!(
+    TFMessage,
+    "tf2_msgs/msg/TFMessage",
+    [("transforms", "geometry_msgs/TransformStamped[]")]
+);
+
 /// `geometry_msgs/msg/PointStamped`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PointStamped {
@@ -277,6 +317,21 @@ impl From<nalgebra::Vector3<f64>> for Vector3 {
             x: v.x,
             y: v.y,
             z: v.z,
+        }
+    }
+}
+
+impl From<&nalgebra::IsometryMatrix3<f64>> for Transform {
+    fn from(t: &nalgebra::IsometryMatrix3<f64>) -> Self {
+        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&t.rotation);
+        Self {
+            translation: t.translation.vector.into(),
+            rotation: Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            },
         }
     }
 }

@@ -16,7 +16,7 @@ mod leg;
 pub use cdr::{from_cdr, to_cdr, to_cdr_into, CdrError};
 pub use common::{
     DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Point, PointStamped, Pose,
-    PoseStamped, Quaternion, StringMsg, Time, Vector3,
+    PoseStamped, Quaternion, StringMsg, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 pub use definitions::Definition;
 pub use leg::{LegJointAngles, ModelError};

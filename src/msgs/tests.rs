@@ -76,6 +76,9 @@ fn serde_field_order_is_the_declared_order() {
     check::<Pose>();
     check::<PoseStamped>();
     check::<PointStamped>();
+    check::<Transform>();
+    check::<TransformStamped>();
+    check::<TFMessage>();
     check::<JointState>();
     check::<StringMsg>();
     check::<KeyValue>();
@@ -244,4 +247,122 @@ fn definitions_follow_rosbag2() {
         parse_msg(p.split(&sep).next().unwrap()),
         fields_of::<PointStamped>()
     );
+}
+
+/// The TFMessage of `tests/harness/tf_message.cdr.hex`, whose bytes rclpy's serializer
+/// must produce too (tests/harness/test_tf_msgs.py).
+fn tf_message_sample() -> TFMessage {
+    let stamp = Time {
+        sec: 7,
+        nanosec: 500,
+    };
+    let tf = |frame: &str, child: &str, t: [f64; 3], q: [f64; 4]| TransformStamped {
+        header: Header {
+            stamp,
+            frame_id: frame.into(),
+        },
+        child_frame_id: child.into(),
+        transform: Transform {
+            translation: Vector3 {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            },
+            rotation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        },
+    };
+    TFMessage {
+        transforms: vec![
+            tf("world", "pelvis", [0.5, -1.25, 2.0], [0.0, 0.0, 0.6, 0.8]),
+            tf("pelvis", "knee", [0.0, 0.0, -0.25], [0.0, 0.0, 0.0, 1.0]),
+        ],
+    }
+}
+
+#[test]
+fn tf_message_bytes_are_the_hand_written_layout() {
+    let mut want = vec![0x00, 0x01, 0x00, 0x00];
+    want.extend(2u32.to_le_bytes()); // transforms: 2 elements
+                                     // [0] at body offset 4
+    want.extend(7i32.to_le_bytes());
+    want.extend(500u32.to_le_bytes());
+    want.extend(6u32.to_le_bytes()); // "world\0", body 12..16
+    want.extend(b"world\0"); // 16..22
+    want.extend([0u8; 2]); // -> 24 for the next u32
+    want.extend(7u32.to_le_bytes()); // "pelvis\0"
+    want.extend(b"pelvis\0"); // 28..35
+    want.extend([0u8; 5]); // -> 40 for the first double
+    for v in [0.5f64, -1.25, 2.0, 0.0, 0.0, 0.6, 0.8] {
+        want.extend(v.to_le_bytes()); // 40..96
+    }
+    // [1] at body offset 96
+    want.extend(7i32.to_le_bytes());
+    want.extend(500u32.to_le_bytes());
+    want.extend(7u32.to_le_bytes()); // "pelvis\0", 104..108
+    want.extend(b"pelvis\0"); // 108..115
+    want.push(0); // -> 116
+    want.extend(5u32.to_le_bytes()); // "knee\0"
+    want.extend(b"knee\0"); // 120..125
+    want.extend([0u8; 3]); // -> 128
+    for v in [0.0f64, 0.0, -0.25, 0.0, 0.0, 0.0, 1.0] {
+        want.extend(v.to_le_bytes()); // 128..184
+    }
+    let m = tf_message_sample();
+    assert_eq!(to_cdr(&m).unwrap(), want);
+    assert_eq!(from_cdr::<TFMessage>(&want).unwrap(), m);
+
+    let path = format!(
+        "{}/tests/harness/tf_message.cdr.hex",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let hex: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .flat_map(|l| l.chars().filter(|c| !c.is_whitespace()))
+        .collect();
+    let fixture: Vec<u8> = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+        .collect();
+    assert_eq!(fixture, want, "{path} is not this layout");
+}
+
+#[test]
+fn tf_message_matches_its_msg_file() {
+    let path = format!(
+        "{}/msg/tf2_msgs/msg/TFMessage.msg",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    assert_eq!(parse_msg(&text), fields_of::<TFMessage>());
+    // geometry_msgs, as installed (comments left out).
+    let transform = "Vector3 translation\nQuaternion rotation\n";
+    assert_eq!(parse_msg(transform), fields_of::<Transform>());
+    let stamped = "std_msgs/Header header\nstring child_frame_id\nTransform transform\n";
+    assert_eq!(parse_msg(stamped), fields_of::<TransformStamped>());
+}
+
+#[test]
+fn transform_from_an_isometry_is_translation_and_unit_quaternion() {
+    use std::f64::consts::FRAC_PI_2;
+    let t = nalgebra::IsometryMatrix3::from_parts(
+        nalgebra::Translation3::new(1.0, 2.0, 3.0),
+        nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), FRAC_PI_2),
+    );
+    let m = Transform::from(&t);
+    assert_eq!(
+        (m.translation.x, m.translation.y, m.translation.z),
+        (1.0, 2.0, 3.0)
+    );
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let q = m.rotation;
+    for (got, want) in [(q.x, 0.0), (q.y, 0.0), (q.z, h), (q.w, h)] {
+        assert!((got - want).abs() < 1e-15, "{q:?}");
+    }
 }
