@@ -8,7 +8,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use leg_dh::bag::TimedPose;
 use leg_dh::config::LegConfig;
-use leg_dh::measure::{Measurer, RigidPose};
+use leg_dh::measure::RigidPose;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Poses of the default calibration (each body's frame on its segment) at a flexed
@@ -31,7 +31,7 @@ fn sample(i: usize) -> [([f64; 3], [f64; 4]); 3] {
 
 fn measure(c: &mut Criterion) {
     let config = LegConfig::builtin();
-    let measurer = Measurer::new(&config).expect("default config");
+    let measurer = config.measurer().expect("default config");
     let [p, f, t] = sample(0);
     let pelvis = RigidPose::from_parts("pelvis", p.0, p.1).expect("unit");
     let femur = RigidPose::from_parts("femur", f.0, f.1).expect("unit");

@@ -11,6 +11,7 @@ pub mod measure;
 pub mod model;
 pub mod msgs;
 pub mod node;
+pub mod params;
 pub mod replay;
 pub mod sim;
 pub mod urdf;

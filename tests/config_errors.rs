@@ -53,7 +53,13 @@ fn wildcard_section_applies_and_node_section_overrides_it() {
 #[test]
 fn malformed_yaml_is_refused() {
     let err = LegConfig::from_yaml_str("leg_dh: [ros__parameters: {\n").unwrap_err();
-    assert!(matches!(err, ConfigError::Malformed(_)), "{err}");
+    assert!(
+        matches!(
+            err,
+            ConfigError::Param(leg_dh::params::ParamError::Malformed(_))
+        ),
+        "{err}"
+    );
 }
 
 #[test]
@@ -67,7 +73,7 @@ fn zero_femur_length_is_refused() {
     assert_key(
         &refused("patient: {femur_length: 0.0}"),
         "patient.femur_length",
-        "positive",
+        "outside [0.2, 0.7] m",
     );
 }
 
@@ -76,7 +82,7 @@ fn negative_tibia_length_is_refused() {
     assert_key(
         &refused("patient: {tibia_length: -0.3}"),
         "patient.tibia_length",
-        "positive",
+        "outside [0.15, 0.6] m",
     );
 }
 
@@ -85,7 +91,7 @@ fn non_numeric_length_is_refused() {
     assert_key(
         &refused("patient: {femur_length: long}"),
         "patient.femur_length",
-        "invalid type",
+        "expected a double, got long",
     );
 }
 
@@ -103,7 +109,7 @@ fn unknown_patient_key_is_refused() {
     assert_key(
         &refused("patient: {femur_lenght: 0.4}"),
         "patient.femur_lenght",
-        "unknown field",
+        "no such parameter",
     );
 }
 
@@ -123,19 +129,15 @@ fn limit_excluding_the_straight_leg_is_refused() {
 fn non_finite_limit_is_refused() {
     assert_key(
         &refused("joint_limits:\n  hip_flexion: {upper: .nan}"),
-        "joint_limits.hip_flexion",
-        "finite",
+        "joint_limits.hip_flexion.upper",
+        "NaN is outside",
     );
 }
 
 #[test]
 fn unknown_joint_in_limits_is_refused() {
     let err = refused("joint_limits:\n  knee_flexon: {lower: 0.0}");
-    assert_key(
-        &err,
-        "joint_limits.knee_flexon",
-        "unknown joint name 'knee_flexon'",
-    );
+    assert_key(&err, "joint_limits.knee_flexon.lower", "no such parameter");
 }
 
 #[test]

@@ -1,8 +1,8 @@
 //! Angle extraction round-trips: known anatomical angles → rigid-body poses built here
 //! from plain rotations (not the model) → the measurement → the same angles to 1e-9.
 
-use leg_dh::config::{Calibration, LegConfig};
-use leg_dh::measure::{Measurer, RigidPose};
+use leg_dh::config::LegConfig;
+use leg_dh::measure::{Calibration, RigidPose};
 use leg_dh::model::{Anatomical, Joint, Side, JOINT_COUNT};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
@@ -137,7 +137,8 @@ fn random_truth(rng: &mut StdRng) -> Anatomical {
 
 fn measure(truth: &Anatomical, side: Side, rng: &mut StdRng) -> leg_dh::measure::Measurement {
     let b = build(truth, side, rng);
-    Measurer::new(&b.config)
+    b.config
+        .measurer()
         .unwrap()
         .measure(&b.pelvis, &b.femur, &b.tibia)
         .unwrap()
@@ -228,7 +229,8 @@ fn degenerate_tracking_is_an_error_not_a_number() {
         * (b.pelvis.point(&config.calibration.hip_center)
             - b.femur.point(&config.calibration.condyle_center));
     config.calibration.femur_ml_axis = along;
-    let err = Measurer::new(&config)
+    let err = config
+        .measurer()
         .unwrap()
         .measure(&b.pelvis, &b.femur, &b.tibia)
         .unwrap_err();

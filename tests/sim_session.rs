@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use leg_dh::bag::{read_topic, read_tracking, topics, JointState, PointStamped, TrackingTopics};
+use leg_dh::bag::{read_topic, read_tracking, topics, JointState, PointStamped};
 use leg_dh::config::LegConfig;
 use leg_dh::sim::geometry::{leg_pose, JOINT_NAMES};
 use leg_dh::sim::motion::{true_sliding, LOCKED_BELOW};
@@ -37,7 +37,7 @@ fn bag_reads_back_with_counts_types_and_shared_stamps() {
     assert_eq!(report.config, dir.join("session.yaml"));
 
     let config = LegConfig::from_file(&report.config).unwrap();
-    let s = read_tracking(&bag, &TrackingTopics::from(&config.tracking)).unwrap();
+    let s = read_tracking(&bag, &config.tracking.bag_topics()).unwrap();
     assert_eq!(
         (s.pelvis.len(), s.femur.len(), s.tibia.len()),
         (600, 600, 600)
@@ -288,7 +288,7 @@ fn default_session_timings() {
     assert_eq!(report.samples, 25_776);
     let config = LegConfig::from_file(&report.config).unwrap();
     let t = std::time::Instant::now();
-    let s = read_tracking(&bag, &TrackingTopics::from(&config.tracking)).unwrap();
+    let s = read_tracking(&bag, &config.tracking.bag_topics()).unwrap();
     let read_s = t.elapsed().as_secs_f64();
     assert_eq!(s.femur.len(), 25_776);
     eprintln!(

@@ -4,7 +4,6 @@ use std::path::Path;
 
 use super::error::BagError;
 use super::read::read_topics;
-use crate::config::TrackingConfig;
 use crate::msgs::PoseStamped;
 
 /// The topics of the pelvis (RB1), femur (RB2) and tibia (RB3) rigid bodies.
@@ -13,16 +12,6 @@ pub struct TrackingTopics {
     pub pelvis: String,
     pub femur: String,
     pub tibia: String,
-}
-
-impl From<&TrackingConfig> for TrackingTopics {
-    fn from(c: &TrackingConfig) -> Self {
-        Self {
-            pelvis: c.pelvis_topic.clone(),
-            femur: c.femur_topic.clone(),
-            tibia: c.tibia_topic.clone(),
-        }
-    }
 }
 
 /// One tracked pose as recorded.

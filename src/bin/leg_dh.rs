@@ -67,6 +67,16 @@ enum Command {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
         ros_args: Vec<String>,
     },
+    /// Every parameter with its value, as a complete ROS 2 parameter file (the defaults,
+    /// or a file's values over them), each with its description, unit and range.
+    Params {
+        /// ROS 2 parameter file to read over the defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The parameter table in Markdown instead (the README's).
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Simulate a cadaver session: a ROS 2 MCAP bag of tracked rigid bodies and ground
     /// truth, and its parameter file beside it (session.mcap -> session.yaml).
     Simulate {
@@ -144,6 +154,22 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?,
                 None => std::io::stdout().lock().write_all(text.as_bytes())?,
             }
+        }
+        Command::Params { config, markdown } => {
+            let text = match config {
+                Some(p) => std::fs::read_to_string(&p)
+                    .with_context(|| format!("reading {}", p.display()))?,
+                None => String::new(),
+            };
+            let files: Vec<String> = if text.is_empty() { vec![] } else { vec![text] };
+            let node = leg_dh::params::NodeId::default();
+            let (map, _) = leg_dh::params::load(&files, &[], &node)?;
+            let out = if markdown {
+                leg_dh::params::markdown_table(&map)
+            } else {
+                leg_dh::params::params_file(&map, &node.name, leg_dh::params::DEFAULTS_HEADER)
+            };
+            std::io::stdout().lock().write_all(out.as_bytes())?;
         }
         Command::Node { ros_args } => leg_dh::cli::node::run(&ros_args)?,
         Command::Simulate {

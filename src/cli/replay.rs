@@ -7,9 +7,8 @@ use std::path::Path;
 use anyhow::Context;
 use serde_json::json;
 
-use crate::bag::{read_topic, read_tracking, topics, JointState, TrackingTopics};
+use crate::bag::{read_topic, read_tracking, topics, JointState};
 use crate::config::LegConfig;
-use crate::measure::Measurer;
 use crate::replay::{self, plots, summary::Stats, Replay};
 
 /// Ground-truth topic the simulator writes; used when present.
@@ -22,8 +21,8 @@ pub struct Outcome {
 }
 
 pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow::Result<Outcome> {
-    let measurer = Measurer::new(config)?;
-    let streams = read_tracking(bag, &TrackingTopics::from(&config.tracking))
+    let measurer = config.measurer()?;
+    let streams = read_tracking(bag, &config.tracking.bag_topics())
         .with_context(|| format!("reading {}", bag.display()))?;
     let total = streams.pelvis.len() + streams.femur.len() + streams.tibia.len();
     let bar = std::io::stderr().is_terminal().then(|| {

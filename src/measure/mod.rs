@@ -3,13 +3,15 @@
 //! Pure computation, like `model/`: no I/O, no allocation per sample.
 
 pub mod angles;
+mod calibration;
 pub mod pairing;
 pub mod pipeline;
 pub mod pose;
 pub mod uncertainty;
 
+pub use calibration::Calibration;
 pub use pairing::{Body, Paired, Pairer, SkipReason};
-pub use pipeline::{Measurement, Measurer};
+pub use pipeline::{Measurement, Measurer, MeasurerError};
 pub use pose::RigidPose;
 
 /// Why a sample produced no measurement. Never a number in disguise.

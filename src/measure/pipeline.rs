@@ -8,9 +8,10 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::angles::{segment_frame, xyz};
+use super::uncertainty::UncertaintyInputs;
 use super::uncertainty::{bound, UncertaintyBound};
+use super::Calibration;
 use super::{MeasureError, RigidPose};
-use crate::config::{Calibration, LegConfig};
 use crate::model::coupling::CouplingError;
 use crate::model::{
     Anatomical, Joint, JointLimits, Leg, LegError, Side, SlidingCurve, JOINT_COUNT,
@@ -82,26 +83,26 @@ fn mirror_if(left: bool, v: Vector3<f64>) -> Vector3<f64> {
 }
 
 impl Measurer {
-    pub fn new(config: &LegConfig) -> Result<Self, MeasurerError> {
+    pub fn new(
+        side: Side,
+        femur_length: f64,
+        tibia_length: f64,
+        calibration: &Calibration,
+        limits: &JointLimits,
+        curve: SlidingCurve,
+        uncertainty: &UncertaintyInputs,
+    ) -> Result<Self, MeasurerError> {
         Ok(Self {
-            leg: Leg::new(Side::Right, config.femur_length, config.tibia_length)?,
-            side: config.side,
-            calibration: config.calibration,
-            pelvis_r_w: config
-                .calibration
+            leg: Leg::new(Side::Right, femur_length, tibia_length)?,
+            side,
+            calibration: *calibration,
+            pelvis_r_w: calibration
                 .model_frame_orientation
                 .to_rotation_matrix()
                 .into_inner(),
-            limits: config.limits,
-            curve: SlidingCurve::new(
-                &config.coupling.flexion_knots,
-                &config.coupling.sliding_knots,
-            )?,
-            bound: bound(
-                &config.uncertainty,
-                config.femur_length,
-                config.tibia_length,
-            ),
+            limits: *limits,
+            curve,
+            bound: bound(uncertainty, femur_length, tibia_length),
         })
     }
 

@@ -9,7 +9,14 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use crate::config::UncertaintyInputs;
+/// Inputs of the paper's uncertainty bound (SPEC eqs 5–12), SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UncertaintyInputs {
+    pub phi: f64,
+    pub k_c: f64,
+    pub k_xz: f64,
+    pub k_ts_max: f64,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncertaintyBound {

@@ -17,7 +17,7 @@ impl Limit {
     }
 }
 
-/// Per-joint limits in canonical order. Defaults come from `config/default.yaml`.
+/// Per-joint limits in canonical order. Defaults come from the parameter schema.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits(pub [Limit; JOINT_COUNT]);
 

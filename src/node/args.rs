@@ -6,6 +6,9 @@
 
 use std::path::PathBuf;
 
+use crate::params::schema::is_topic_name;
+use crate::params::NodeId;
+
 /// The parsed `--ros-args` sections (several sections accumulate, as in rcl).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RosArgs {
@@ -92,22 +95,53 @@ impl RosArgs {
         Ok(out)
     }
 
-    /// A topic name after the remaps (names compared fully qualified in namespace `/`).
-    pub fn remap(&self, topic: &str) -> String {
-        let absolute = |t: &str| {
-            if t.starts_with('/') {
-                t.to_owned()
-            } else {
-                format!("/{t}")
-            }
+    /// The node's name and namespace after `__node` and `__ns`.
+    pub fn node_id(&self) -> Result<NodeId, ArgsError> {
+        let bad = |arg: &str, reason: &str| ArgsError::Bad {
+            index: 0,
+            arg: arg.to_owned(),
+            reason: reason.to_owned(),
         };
-        let name = absolute(topic);
+        let mut id = NodeId::default();
+        if let Some(n) = &self.node_name {
+            if n.is_empty() || n.contains('/') || !is_topic_name(n) {
+                return Err(bad(&format!("__node:={n}"), "not a valid node name"));
+            }
+            id.name = n.clone();
+        }
+        if let Some(ns) = &self.namespace {
+            let ns = format!("/{}", ns.trim_matches('/'));
+            if ns != "/" && !is_topic_name(&ns) {
+                return Err(bad(&format!("__ns:={ns}"), "not a valid namespace"));
+            }
+            id.namespace = ns;
+        }
+        Ok(id)
+    }
+
+    /// A topic name resolved in the node's namespace, after the remaps (both sides of a
+    /// remap rule are resolved the same way, as rcl does).
+    pub fn resolve(&self, node: &NodeId, topic: &str) -> String {
+        let name = resolve(node, topic);
         self.remaps
             .iter()
             .rev()
-            .find(|(from, _)| absolute(from) == name)
-            .map(|(_, to)| absolute(to))
+            .find(|(from, _)| resolve(node, from) == name)
+            .map(|(_, to)| resolve(node, to))
             .unwrap_or(name)
+    }
+}
+
+/// `/abs` stays, `~/x` is under the node's own name, anything else is under its namespace.
+pub fn resolve(node: &NodeId, topic: &str) -> String {
+    if topic.starts_with('/') {
+        topic.to_owned()
+    } else if let Some(rest) = topic.strip_prefix("~/") {
+        format!("{}/{rest}", node.fully_qualified())
+    } else if node.namespace == "/" {
+        format!("/{topic}")
+    } else {
+        format!("{}/{topic}", node.namespace)
     }
 }
 
@@ -144,9 +178,38 @@ mod tests {
             ]
         );
         assert_eq!(a.node_name.as_deref(), Some("leg2"));
-        assert_eq!(a.remap("/leg/foot_target"), "/target");
-        assert_eq!(a.remap("leg/foot_target"), "/target");
-        assert_eq!(a.remap("/leg/model_error"), "/leg/model_error");
+        let id = a.node_id().unwrap();
+        assert_eq!(id.fully_qualified(), "/leg2");
+        assert_eq!(a.resolve(&id, "/leg/foot_target"), "/target");
+        assert_eq!(a.resolve(&id, "leg/foot_target"), "/target");
+        assert_eq!(a.resolve(&id, "leg/model_error"), "/leg/model_error");
+        assert_eq!(a.resolve(&id, "~/x"), "/leg2/x");
+    }
+
+    #[test]
+    fn a_namespace_moves_relative_names_only() {
+        let a = RosArgs::parse(&[
+            "--ros-args",
+            "-r",
+            "__ns:=/left_leg",
+            "-r",
+            "__node:=left_leg",
+            "-r",
+            "tracking/pelvis:=/tracking/pelvis",
+        ])
+        .unwrap();
+        let id = a.node_id().unwrap();
+        assert_eq!(id.fully_qualified(), "/left_leg/left_leg");
+        assert_eq!(
+            a.resolve(&id, "leg/foot_target"),
+            "/left_leg/leg/foot_target"
+        );
+        assert_eq!(a.resolve(&id, "/diagnostics"), "/diagnostics");
+        assert_eq!(a.resolve(&id, "tracking/pelvis"), "/tracking/pelvis");
+        assert!(RosArgs::parse(&["--ros-args", "-r", "__node:=a/b"])
+            .unwrap()
+            .node_id()
+            .is_err());
     }
 
     #[test]

@@ -1,14 +1,22 @@
 //! The command path's rules, without ROS: a desired joint vector (from `LegJointAngles`
 //! or merged from a `JointState`) is checked field by field (finite, known joint, range,
-//! locked joint, procedure), then against the step limit, and only then becomes a foot
-//! target. A rejection says which field and which limit; nothing is ever clamped.
+//! locked joint, procedure), becomes a foot pose in the one published frame, and is then
+//! checked against the motion limits from the last target actually published. A
+//! rejection says which field and which limit; nothing is ever clamped.
+//!
+//! Checking is separate from committing: [`CommandGate::check`] changes nothing, and
+//! [`CommandGate::commit`] records a target only once it went out, so the limits always
+//! start from what a subscriber can have seen.
+
+use std::time::{Duration, Instant};
 
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 
-use crate::config::{Calibration, LegConfig};
-use crate::measure::RigidPose;
+use crate::config::LegConfig;
+use crate::measure::{Calibration, RigidPose};
 use crate::model::limits::validate;
-use crate::model::{pelvis_from_w, Anatomical, Joint, JointError, Leg, SlidingCurve};
+use crate::model::{Anatomical, Joint, JointError, Leg, SlidingCurve};
+use crate::params::MotionLimits;
 
 /// Why a command produced no foot target. `field()` names what was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -21,6 +29,8 @@ pub enum Rejection {
     UnknownJoint(String),
     #[error("name: joint '{0}' is named twice")]
     DuplicateJoint(String),
+    #[error("name: a JointState command must name at least one joint")]
+    NoJoint,
     #[error("position: {positions} positions for {names} names (must be equal)")]
     Lengths { names: usize, positions: usize },
     #[error("max_foot_step: the foot would move {distance:.6} m from {from}, more than max_foot_step {limit} m")]
@@ -29,17 +39,47 @@ pub enum Rejection {
         limit: f64,
         from: &'static str,
     },
+    #[error("max_foot_rotation_step: the foot would turn {angle:.6} rad from {from}, more than max_foot_rotation_step {limit} rad")]
+    Rotation {
+        angle: f64,
+        limit: f64,
+        from: &'static str,
+    },
+    #[error("max_foot_speed: the foot would move at {speed:.6} m/s ({distance:.6} m in {seconds:.6} s of arrival time), more than max_foot_speed {limit} m/s")]
+    Speed {
+        speed: f64,
+        distance: f64,
+        seconds: f64,
+        limit: f64,
+    },
+    #[error("max_foot_angular_speed: the foot would turn at {speed:.6} rad/s ({angle:.6} rad in {seconds:.6} s of arrival time), more than max_foot_angular_speed {limit} rad/s")]
+    AngularSpeed {
+        speed: f64,
+        angle: f64,
+        seconds: f64,
+        limit: f64,
+    },
+    #[error("foot_target_frame: no foot target in '{frame}': pelvis tracking is stale (no valid pelvis pose within tracking_timeout)")]
+    PelvisStale { frame: String },
+    #[error("foot_target_frame: no foot target in '{want}': the pelvis poses arrive in '{got}'")]
+    PelvisFrame { want: String, got: String },
 }
 
 impl Rejection {
     /// The message field (or parameter) the rejection is about.
-    pub fn field(&self) -> String {
+    pub fn field(&self) -> &'static str {
         match self {
-            Rejection::Joint(e) => e.joint().name().to_owned(),
-            Rejection::Procedure(_) => "procedure".into(),
-            Rejection::UnknownJoint(_) | Rejection::DuplicateJoint(_) => "name".into(),
-            Rejection::Lengths { .. } => "position".into(),
-            Rejection::Step { .. } => "max_foot_step".into(),
+            Rejection::Joint(e) => e.joint().name(),
+            Rejection::Procedure(_) => "procedure",
+            Rejection::UnknownJoint(_) | Rejection::DuplicateJoint(_) | Rejection::NoJoint => {
+                "name"
+            }
+            Rejection::Lengths { .. } => "position",
+            Rejection::Step { .. } => "max_foot_step",
+            Rejection::Rotation { .. } => "max_foot_rotation_step",
+            Rejection::Speed { .. } => "max_foot_speed",
+            Rejection::AngularSpeed { .. } => "max_foot_angular_speed",
+            Rejection::PelvisStale { .. } | Rejection::PelvisFrame { .. } => "foot_target_frame",
         }
     }
 }
@@ -50,25 +90,57 @@ pub struct CommandModel {
     pub config: LegConfig,
     pub leg: Leg,
     pub curve: SlidingCurve,
-    pub max_foot_step: f64,
+    pub limits: MotionLimits,
     pub apply_coupling: bool,
 }
 
-/// An accepted command: the joint vector the model was run on and the foot in W.
+/// An accepted command: the joint vector the model was run on, the vector as commanded
+/// (what JointState merges start from), and the target in the published frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accepted {
     pub angles: Anatomical,
-    pub foot_w: IsometryMatrix3<f64>,
+    pub commanded: Anatomical,
+    pub target: IsometryMatrix3<f64>,
 }
 
-/// The last accepted command, which the step limit and JointState merging start from.
-#[derive(Debug, Clone, Default)]
+/// Where a command's target goes, and what the limits start from when no target has
+/// been published yet.
+#[derive(Debug, Clone, Copy)]
+pub struct Placement {
+    /// The published frame from W.
+    pub frame_from_w: IsometryMatrix3<f64>,
+    /// The measured foot position in the published frame, if tracking is fresh.
+    pub measured_foot: Option<Vector3<f64>>,
+}
+
+/// Speeds are measured from the newest published target at least this old, so one
+/// sample delivered early by the network (two commands in one datagram) does not read
+/// as a burst of speed, while a fast stream is still judged over this window.
+pub const SPEED_WINDOW: Duration = Duration::from_millis(20);
+/// Published targets remembered for the speed window (more than a 1 kHz stream needs).
+const HISTORY: usize = 64;
+
+/// The published targets the limits start from, and the last command as commanded.
+#[derive(Debug, Clone)]
 pub struct CommandGate {
-    /// The last accepted joint values as commanded (JointState merges onto these).
     last: Anatomical,
-    /// The last accepted target's foot position in W (recomputed when the model changes).
-    last_foot_w: Option<Vector3<f64>>,
-    last_accepted_angles: Option<Anatomical>,
+    /// Ring of (target in the published frame, arrival); `head` is the newest.
+    history: [Option<(IsometryMatrix3<f64>, Instant)>; HISTORY],
+    head: usize,
+}
+
+impl Default for CommandGate {
+    fn default() -> Self {
+        Self {
+            last: Anatomical::STRAIGHT,
+            history: [None; HISTORY],
+            head: 0,
+        }
+    }
+}
+
+fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
+    a.rotation_to(b).angle()
 }
 
 impl CommandGate {
@@ -76,7 +148,27 @@ impl CommandGate {
         Self::default()
     }
 
-    /// The values a JointState names replace the last accepted ones; the rest stay.
+    fn newest(&self) -> Option<(IsometryMatrix3<f64>, Instant)> {
+        self.history[self.head]
+    }
+
+    /// The newest target that arrived at least [`SPEED_WINDOW`] before `now`, else the
+    /// oldest one kept.
+    fn speed_reference(&self, now: Instant) -> Option<(IsometryMatrix3<f64>, Instant)> {
+        let mut oldest = None;
+        for k in 0..HISTORY {
+            let Some(e) = self.history[(self.head + HISTORY - k) % HISTORY] else {
+                break;
+            };
+            if now.saturating_duration_since(e.1) >= SPEED_WINDOW {
+                return Some(e);
+            }
+            oldest = Some(e);
+        }
+        oldest
+    }
+
+    /// The values a JointState names replace the last published ones; the rest stay.
     pub fn merge_joint_state(
         &self,
         names: &[String],
@@ -87,6 +179,9 @@ impl CommandGate {
                 names: names.len(),
                 positions: positions.len(),
             });
+        }
+        if names.is_empty() {
+            return Err(Rejection::NoJoint);
         }
         let mut out = self.last;
         let mut seen = [false; crate::model::JOINT_COUNT];
@@ -101,15 +196,16 @@ impl CommandGate {
         Ok(out)
     }
 
-    /// Checks `anat` for `procedure` ("" = the configured one) and the step limit from
-    /// the last accepted target, else `measured_foot_w` (fresh tracking), else the
-    /// straight leg. On success it becomes the last accepted command.
-    pub fn accept(
-        &mut self,
+    /// Checks `anat` for `procedure` ("" = the configured one), places its foot, and
+    /// checks the motion limits from the last published target (else the measured foot,
+    /// position only, else the straight leg). Changes nothing.
+    pub fn check(
+        &self,
         model: &CommandModel,
         anat: Anatomical,
         procedure: &str,
-        measured_foot_w: Option<Vector3<f64>>,
+        place: &Placement,
+        now: Instant,
     ) -> Result<Accepted, Rejection> {
         let proc = model
             .config
@@ -124,43 +220,78 @@ impl CommandGate {
             );
             validate(&run, &model.config.limits, proc)?;
         }
-        let foot_w = model.leg.foot_pose(&run.to_dh());
-        let (from, base) = match (self.last_foot_w, measured_foot_w) {
-            (Some(p), _) => ("the last accepted target", p),
-            (None, Some(m)) => ("the measured foot", m),
-            (None, None) => (
-                "the straight leg",
-                model
-                    .leg
-                    .foot_pose(&Anatomical::STRAIGHT.to_dh())
-                    .translation
-                    .vector,
+        let target = place.frame_from_w * model.leg.foot_pose(&run.to_dh());
+        let straight = || place.frame_from_w * model.leg.foot_pose(&Anatomical::STRAIGHT.to_dh());
+        let (from, base, base_rotation) = match (self.newest(), place.measured_foot) {
+            (Some((t, _)), _) => (
+                "the last published target",
+                t.translation.vector,
+                Some(t.rotation),
             ),
+            (None, Some(m)) => ("the measured foot", m, None),
+            (None, None) => {
+                let s = straight();
+                ("the straight leg", s.translation.vector, Some(s.rotation))
+            }
         };
-        let distance = (foot_w.translation.vector - base).norm();
-        // A NaN distance is refused too.
-        if distance.is_nan() || distance > model.max_foot_step {
+        let l = &model.limits;
+        let distance = (target.translation.vector - base).norm();
+        // A NaN is refused too.
+        if distance.is_nan() || distance > l.max_foot_step {
             return Err(Rejection::Step {
                 distance,
-                limit: model.max_foot_step,
+                limit: l.max_foot_step,
                 from,
             });
         }
-        self.last = anat;
-        self.last_accepted_angles = Some(run);
-        self.last_foot_w = Some(foot_w.translation.vector);
+        if let Some(r) = base_rotation {
+            let angle = angle_between(&r, &target.rotation);
+            if angle.is_nan() || angle > l.max_foot_rotation_step {
+                return Err(Rejection::Rotation {
+                    angle,
+                    limit: l.max_foot_rotation_step,
+                    from,
+                });
+            }
+        }
+        if let Some((t, at)) = self.speed_reference(now) {
+            let seconds = now.saturating_duration_since(at).as_secs_f64();
+            let distance = (target.translation.vector - t.translation.vector).norm();
+            let angle = angle_between(&t.rotation, &target.rotation);
+            // Zero elapsed time: any motion is infinitely fast, none is fine.
+            let rate = |x: f64| if x == 0.0 { 0.0 } else { x / seconds };
+            let speed = rate(distance);
+            if speed.is_nan() || speed > l.max_foot_speed {
+                return Err(Rejection::Speed {
+                    speed,
+                    distance,
+                    seconds,
+                    limit: l.max_foot_speed,
+                });
+            }
+            let speed = rate(angle);
+            if speed.is_nan() || speed > l.max_foot_angular_speed {
+                return Err(Rejection::AngularSpeed {
+                    speed,
+                    angle,
+                    seconds,
+                    limit: l.max_foot_angular_speed,
+                });
+            }
+        }
         Ok(Accepted {
             angles: run,
-            foot_w,
+            commanded: anat,
+            target,
         })
     }
 
-    /// After a parameter change: the last target as the new model puts it, so the step
-    /// limit compares like with like.
-    pub fn model_changed(&mut self, model: &CommandModel) {
-        if let Some(a) = self.last_accepted_angles {
-            self.last_foot_w = Some(model.leg.foot_pose(&a.to_dh()).translation.vector);
-        }
+    /// `accepted` was published (its command arrived at `at`): the limits and
+    /// JointState merges go on from it.
+    pub fn commit(&mut self, accepted: &Accepted, at: Instant) {
+        self.last = accepted.commanded;
+        self.head = (self.head + 1) % HISTORY;
+        self.history[self.head] = Some((accepted.target, at));
     }
 }
 
@@ -181,35 +312,38 @@ pub fn tracking_from_w(pelvis: &RigidPose, calibration: &Calibration) -> Isometr
     )
 }
 
-/// The foot target in the tracking frame when a fresh pelvis pose is known, else in the
-/// URDF root `pelvis`.
-pub fn foot_target(
-    foot_w: &IsometryMatrix3<f64>,
-    pelvis: Option<&RigidPose>,
-    calibration: &Calibration,
-) -> IsometryMatrix3<f64> {
-    match pelvis {
-        Some(p) => tracking_from_w(p, calibration) * foot_w,
-        None => pelvis_from_w() * foot_w,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::pelvis_from_w;
+
+    /// L10: the foot is this far below the knee.
+    const L10: f64 = 0.372;
+
+    fn limits(step: f64) -> MotionLimits {
+        MotionLimits {
+            max_foot_step: step,
+            max_foot_rotation_step: 0.1,
+            max_foot_speed: 0.5,
+            max_foot_angular_speed: 2.0,
+        }
+    }
 
     fn model(step: f64) -> CommandModel {
         let config = LegConfig::builtin();
         CommandModel {
             leg: config.leg().unwrap(),
-            curve: SlidingCurve::new(
-                &config.coupling.flexion_knots,
-                &config.coupling.sliding_knots,
-            )
-            .unwrap(),
+            curve: config.sliding_curve().unwrap(),
             config,
-            max_foot_step: step,
+            limits: limits(step),
             apply_coupling: false,
+        }
+    }
+
+    fn root() -> Placement {
+        Placement {
+            frame_from_w: pelvis_from_w(),
+            measured_foot: None,
         }
     }
 
@@ -219,88 +353,235 @@ mod tests {
         a
     }
 
+    /// Knee flexion swings the foot on a chord 2 L10 sin(θ/2).
+    fn chord(theta: f64) -> f64 {
+        2.0 * L10 * (theta / 2.0).sin()
+    }
+
     #[test]
-    fn a_valid_command_gives_the_models_foot() {
+    fn a_valid_command_gives_the_models_foot_in_the_published_frame() {
         let m = model(10.0);
-        let mut g = CommandGate::new();
-        let a = with(Joint::KneeFlexion, 0.5);
-        let acc = g.accept(&m, a, "", None).unwrap();
-        assert_eq!(acc.foot_w, m.leg.foot_pose(&a.to_dh()));
+        let g = CommandGate::new();
+        let a = with(Joint::KneeFlexion, 0.05);
+        let acc = g.check(&m, a, "", &root(), Instant::now()).unwrap();
+        assert_eq!(acc.target, pelvis_from_w() * m.leg.foot_pose(&a.to_dh()));
+        // Posterior is -x in the URDF root: the foot swings back by L10 sin(θ).
+        assert!((acc.target.translation.x + L10 * 0.05f64.sin()).abs() < 1e-12);
     }
 
     #[test]
     fn field_checks_come_first_and_name_the_field() {
         let m = model(0.001);
-        let mut g = CommandGate::new();
-        let e = g
-            .accept(&m, with(Joint::KneeVarus, f64::NAN), "", None)
-            .unwrap_err();
-        assert_eq!(e.field(), "knee_varus");
-        let e = g
-            .accept(&m, with(Joint::HipFlexion, 3.0), "", None)
-            .unwrap_err();
+        let g = CommandGate::new();
+        let now = Instant::now();
+        let check = |a, p: &str| g.check(&m, a, p, &root(), now).unwrap_err();
+        assert_eq!(
+            check(with(Joint::KneeVarus, f64::NAN), "").field(),
+            "knee_varus"
+        );
+        let e = check(with(Joint::HipFlexion, 3.0), "");
         assert_eq!(e.field(), "hip_flexion");
         assert!(e.to_string().contains("outside its limit"), "{e}");
-        let e = g
-            .accept(&m, Anatomical::STRAIGHT, "nope", None)
-            .unwrap_err();
+        let e = check(Anatomical::STRAIGHT, "nope");
         assert_eq!(e.field(), "procedure");
         assert!(e.to_string().contains("unknown procedure 'nope'"), "{e}");
-        let e = g
-            .accept(&m, with(Joint::KneeGap, 0.001), "knee_arthroscopy", None)
-            .unwrap_err();
-        assert_eq!(e.field(), "knee_gap");
-        // Valid values, but the foot moves 0.372·sin(0.5) m: the step limit.
-        let e = g
-            .accept(&m, with(Joint::KneeFlexion, 0.5), "", None)
-            .unwrap_err();
+        assert_eq!(
+            check(with(Joint::KneeGap, 0.001), "knee_arthroscopy").field(),
+            "knee_gap"
+        );
+        let e = check(with(Joint::KneeFlexion, 0.5), "");
         assert_eq!(e.field(), "max_foot_step");
         assert!(e.to_string().contains("the straight leg"), "{e}");
     }
 
     #[test]
-    fn the_step_limit_starts_from_the_last_target_then_the_measured_foot() {
-        let m = model(0.020);
-        let mut g = CommandGate::new();
-        // 0.04 rad of knee flexion moves the foot 0.372·2·sin(0.02) ≈ 14.9 mm.
-        let step = 0.04;
-        let measured = m
-            .leg
-            .foot_pose(&with(Joint::KneeFlexion, 0.3).to_dh())
-            .translation
-            .vector;
-        assert!(g
-            .accept(&m, with(Joint::KneeFlexion, step), "", Some(measured))
-            .is_err());
-        assert!(g
-            .accept(&m, with(Joint::KneeFlexion, 0.3 + step), "", Some(measured))
-            .is_ok());
-        assert!(g
-            .accept(&m, with(Joint::KneeFlexion, 0.3 + 2.0 * step), "", None)
-            .is_ok());
+    fn a_rotation_with_no_displacement_is_refused_by_the_rotation_step() {
+        // At the straight leg the foot lies on the femur's long axis, the axis of hip
+        // rotation: 0.3 rad turns the foot 0.3 rad and moves it 0 m.
+        let m = model(0.02);
+        let g = CommandGate::new();
         let e = g
-            .accept(&m, with(Joint::KneeFlexion, 0.3), "", None)
+            .check(
+                &m,
+                with(Joint::HipRotation, 0.3),
+                "",
+                &root(),
+                Instant::now(),
+            )
             .unwrap_err();
-        assert!(e.to_string().contains("last accepted target"), "{e}");
-        // A rejected command changes nothing.
+        match e {
+            Rejection::Rotation { angle, limit, .. } => {
+                assert!((angle - 0.3).abs() < 1e-12, "{angle}");
+                assert_eq!(limit, 0.1);
+            }
+            e => panic!("{e}"),
+        }
         assert!(g
-            .accept(&m, with(Joint::KneeFlexion, 0.3 + 3.0 * step), "", None)
+            .check(
+                &m,
+                with(Joint::HipRotation, 0.09),
+                "",
+                &root(),
+                Instant::now()
+            )
             .is_ok());
     }
 
     #[test]
-    fn joint_states_merge_onto_the_last_accepted_values() {
+    fn the_limits_start_from_the_last_published_target() {
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        let a = g
+            .check(&m, with(Joint::KneeFlexion, 0.04), "", &root(), t0)
+            .unwrap();
+        // Checked, not published: the next check still starts from the straight leg.
+        let e = g
+            .check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), t0)
+            .unwrap_err();
+        assert!(e.to_string().contains("straight leg"), "{e}");
+        g.commit(&a, t0);
+        let later = t0 + Duration::from_secs(1);
+        let b = g
+            .check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), later)
+            .unwrap();
+        let e = g
+            .check(&m, with(Joint::KneeFlexion, 0.12), "", &root(), later)
+            .unwrap_err();
+        assert!(e.to_string().contains("last published target"), "{e}");
+        match e {
+            Rejection::Step { distance, .. } => {
+                assert!((distance - chord(0.08)).abs() < 1e-12, "{distance}")
+            }
+            e => panic!("{e}"),
+        }
+        g.commit(&b, later);
+        assert!(g
+            .check(
+                &m,
+                with(Joint::KneeFlexion, 0.12),
+                "",
+                &root(),
+                later + Duration::from_secs(1)
+            )
+            .is_ok());
+    }
+
+    #[test]
+    fn speed_is_displacement_over_arrival_time() {
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        let a = g.check(&m, Anatomical::STRAIGHT, "", &root(), t0).unwrap();
+        g.commit(&a, t0);
+        // 0.027 rad of knee flexion: a 10.04 mm chord, under the 20 mm step.
+        let step = with(Joint::KneeFlexion, 0.027);
+        let d = chord(0.027);
+        let e = g
+            .check(&m, step, "", &root(), t0 + Duration::from_millis(10))
+            .unwrap_err();
+        match e {
+            Rejection::Speed { speed, seconds, .. } => {
+                assert!((seconds - 0.010).abs() < 1e-9);
+                assert!((speed - d / 0.010).abs() < 1e-6, "{speed}");
+            }
+            e => panic!("{e}"),
+        }
+        assert!(g
+            .check(&m, step, "", &root(), t0 + Duration::from_millis(30))
+            .is_ok());
+    }
+
+    #[test]
+    fn angular_speed_is_rotation_over_arrival_time() {
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        let a = g.check(&m, Anatomical::STRAIGHT, "", &root(), t0).unwrap();
+        g.commit(&a, t0);
+        let turn = with(Joint::HipRotation, 0.05);
+        let e = g
+            .check(&m, turn, "", &root(), t0 + Duration::from_millis(10))
+            .unwrap_err();
+        match e {
+            Rejection::AngularSpeed { speed, .. } => assert!((speed - 5.0).abs() < 1e-6),
+            e => panic!("{e}"),
+        }
+        assert!(g
+            .check(&m, turn, "", &root(), t0 + Duration::from_millis(30))
+            .is_ok());
+    }
+
+    #[test]
+    fn speed_is_judged_over_the_window_not_the_last_gap() {
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        for (k, ms) in [(0.0, 0u64), (0.01, 25)] {
+            let a = g
+                .check(
+                    &m,
+                    with(Joint::KneeFlexion, k),
+                    "",
+                    &root(),
+                    t0 + Duration::from_millis(ms),
+                )
+                .unwrap();
+            g.commit(&a, t0 + Duration::from_millis(ms));
+        }
+        // 1 ms after the last one, but 26 ms after the first: measured from the first.
+        let at = t0 + Duration::from_millis(26);
+        let ok = g.check(&m, with(Joint::KneeFlexion, 0.02), "", &root(), at);
+        assert!(ok.is_ok(), "{ok:?}: {} m in 26 ms", chord(0.02));
+    }
+
+    #[test]
+    fn the_measured_foot_is_the_first_reference() {
+        let m = model(0.020);
+        let g = CommandGate::new();
+        let measured = pelvis_from_w()
+            * m.leg
+                .foot_pose(&with(Joint::KneeFlexion, 0.3).to_dh())
+                .translation
+                .vector;
+        let place = Placement {
+            frame_from_w: pelvis_from_w(),
+            measured_foot: Some(measured),
+        };
+        let now = Instant::now();
+        assert!(g
+            .check(&m, with(Joint::KneeFlexion, 0.04), "", &place, now)
+            .is_err());
+        let e = g.check(&m, with(Joint::KneeFlexion, 0.3 + 0.04), "", &place, now);
+        assert!(e.is_ok(), "{e:?}");
+    }
+
+    #[test]
+    fn joint_states_merge_onto_the_last_published_values() {
         let m = model(10.0);
         let mut g = CommandGate::new();
-        g.accept(&m, with(Joint::HipFlexion, 0.2), "", None)
+        let t0 = Instant::now();
+        let a = g
+            .check(&m, with(Joint::HipFlexion, 0.05), "", &root(), t0)
             .unwrap();
+        assert_eq!(
+            g.merge_joint_state(&["knee_flexion".into()], &[0.4])
+                .unwrap()
+                .get(Joint::HipFlexion),
+            0.0
+        );
+        g.commit(&a, t0);
         let a = g
             .merge_joint_state(&["knee_flexion".into()], &[0.4])
             .unwrap();
-        assert_eq!(a.get(Joint::HipFlexion), 0.2);
+        assert_eq!(a.get(Joint::HipFlexion), 0.05);
         assert_eq!(a.get(Joint::KneeFlexion), 0.4);
         let e = g.merge_joint_state(&["knee".into()], &[0.4]).unwrap_err();
         assert_eq!(e.field(), "name");
+        assert_eq!(
+            g.merge_joint_state(&[], &[]).unwrap_err(),
+            Rejection::NoJoint
+        );
         let e = g
             .merge_joint_state(&["knee_flexion".into()], &[])
             .unwrap_err();
@@ -309,34 +590,61 @@ mod tests {
             .merge_joint_state(&["knee_flexion".into(), "knee_flexion".into()], &[0.1, 0.2])
             .unwrap_err();
         assert_eq!(e.field(), "name");
-        // NaN passes the merge and is caught by validation, naming the joint.
         let a = g
             .merge_joint_state(&["knee_gap".into()], &[f64::NAN])
             .unwrap();
-        assert_eq!(g.accept(&m, a, "", None).unwrap_err().field(), "knee_gap");
+        assert_eq!(
+            g.check(&m, a, "", &root(), t0).unwrap_err().field(),
+            "knee_gap"
+        );
     }
 
     #[test]
     fn coupling_replaces_the_commanded_sliding_when_asked() {
         let mut m = model(10.0);
         m.apply_coupling = true;
-        let mut g = CommandGate::new();
+        m.limits.max_foot_rotation_step = 0.5;
+        let g = CommandGate::new();
         let acc = g
-            .accept(&m, with(Joint::KneeFlexion, 1.5114551322270893), "", None)
-            .unwrap();
-        assert!((acc.angles.get(Joint::KneeSliding) - 0.0145).abs() < 1e-12);
+            .check(
+                &m,
+                with(Joint::KneeFlexion, 86.6f64.to_radians()),
+                "",
+                &root(),
+                Instant::now(),
+            )
+            .unwrap_err();
+        // The rotation step refuses 1.5 rad from the straight leg; the sliding is applied
+        // before any limit, so the refused target already carries it.
+        assert_eq!(acc.field(), "max_foot_rotation_step");
+        m.limits = MotionLimits {
+            max_foot_step: 0.1,
+            max_foot_rotation_step: 0.5,
+            max_foot_speed: 2.0,
+            max_foot_angular_speed: 10.0,
+        };
+        let mut g = CommandGate::new();
+        let t = Instant::now();
+        let mut k = 0.0;
+        let mut acc = None;
+        while k < 86.6f64.to_radians() {
+            k = (k + 0.2f64).min(86.6f64.to_radians());
+            let a = g
+                .check(&m, with(Joint::KneeFlexion, k), "", &root(), t)
+                .unwrap();
+            g.commit(&a, t - Duration::from_secs(1));
+            acc = Some(a);
+        }
+        assert!((acc.unwrap().angles.get(Joint::KneeSliding) - 0.0145).abs() < 1e-12);
     }
 
     #[test]
-    fn foot_target_frames() {
+    fn tracking_from_w_composes_the_pelvis_pose_and_the_calibration() {
         let c = LegConfig::builtin();
         let foot = c.leg().unwrap().foot_pose(&Anatomical::STRAIGHT.to_dh());
-        // No pelvis: URDF root, W rotated by Rz(-pi/2); the point stays on -z.
-        let t = foot_target(&foot, None, &c.calibration);
-        assert!((t.translation.vector - Vector3::new(0.0, 0.0, -0.825)).norm() < 1e-12);
         // A pelvis body at (1, 2, 3), identity rotation and calibration: a translation.
         let p = RigidPose::from_parts("pelvis", [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0]).unwrap();
-        let t = foot_target(&foot, Some(&p), &c.calibration);
+        let t = tracking_from_w(&p, &c.calibration) * foot;
         assert!((t.translation.vector - Vector3::new(1.0, 2.0, 3.0 - 0.825)).norm() < 1e-12);
     }
 }

@@ -7,18 +7,19 @@ use std::time::Instant;
 
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
-use super::commands::{foot_target, Accepted, CommandGate, CommandModel, Rejection};
+use super::commands::{tracking_from_w, Accepted, CommandGate, CommandModel, Placement, Rejection};
 use super::diagnostics::{self, CommandStats, TrackingOutputs};
 use super::messages::{
     DiagnosticArray, Header, JointState, LegJointAngles, ModelError, Point, Pose, PoseStamped,
-    Quaternion, Time,
+    Quaternion, TFMessage, Time, Transform, TransformStamped,
 };
-use super::params::Settings;
 use super::tracking::{Arrival, Sample, TrackingState};
 use crate::measure::{Body, Measurer};
-use crate::model::{SlidingCurve, JOINT_NAMES};
+use crate::model::{pelvis_from_w, JOINT_NAMES};
+use crate::params::Settings;
+use crate::urdf::LinkTree;
 
-/// The URDF root, the frame of foot targets while no fresh pelvis pose is known.
+/// The URDF root: the default `foot_target_frame`, in which targets need no tracking.
 pub const URDF_ROOT: &str = "pelvis";
 
 #[derive(Debug, thiserror::Error)]
@@ -31,27 +32,33 @@ pub struct Core {
     settings: Settings,
     model: CommandModel,
     measurer: Measurer,
+    /// The URDF's joints, for /tf and /tf_static.
+    tree: LinkTree,
     gate: CommandGate,
     tracking: TrackingState,
+    /// The node's name, which names its diagnostic statuses.
+    name: String,
     pub commands: CommandStats,
     pub outputs: TrackingOutputs,
-    /// The gate as it was before the last accepted command, until its target is sent.
-    undo: Option<CommandGate>,
+    /// The last accepted command and its arrival, until its target is sent.
+    pending: Option<(Accepted, Instant)>,
     samples: Vec<Sample>,
 }
 
-fn command_model(s: &Settings) -> Result<(CommandModel, Measurer), CoreError> {
+fn command_model(s: &Settings) -> Result<(CommandModel, Measurer, LinkTree), CoreError> {
     let c = &s.config;
     let model = CommandModel {
         leg: c.leg().map_err(|e| CoreError::Model(e.to_string()))?,
-        curve: SlidingCurve::new(&c.coupling.flexion_knots, &c.coupling.sliding_knots)
+        curve: c
+            .sliding_curve()
             .map_err(|e| CoreError::Model(e.to_string()))?,
         config: c.clone(),
-        max_foot_step: s.node.max_foot_step,
+        limits: s.node.limits,
         apply_coupling: s.node.apply_coupling_to_commands,
     };
-    let measurer = Measurer::new(c).map_err(|e| CoreError::Model(e.to_string()))?;
-    Ok((model, measurer))
+    let measurer = c.measurer().map_err(|e| CoreError::Model(e.to_string()))?;
+    let tree = LinkTree::from_config(c).map_err(|e| CoreError::Model(e.to_string()))?;
+    Ok((model, measurer, tree))
 }
 
 fn pose_msg(header: Header, t: &IsometryMatrix3<f64>) -> PoseStamped {
@@ -76,9 +83,10 @@ fn pose_msg(header: Header, t: &IsometryMatrix3<f64>) -> PoseStamped {
 }
 
 impl Core {
-    pub fn new(settings: Settings) -> Result<Self, CoreError> {
-        let (model, measurer) = command_model(&settings)?;
+    pub fn new(settings: Settings, name: &str) -> Result<Self, CoreError> {
+        let (model, measurer, tree) = command_model(&settings)?;
         Ok(Self {
+            tree,
             tracking: TrackingState::new(
                 settings.config.tracking.pairing_tolerance,
                 settings.node.tracking_timeout,
@@ -87,9 +95,10 @@ impl Core {
             model,
             measurer,
             gate: CommandGate::new(),
+            name: name.to_owned(),
             commands: CommandStats::default(),
             outputs: TrackingOutputs::default(),
-            undo: None,
+            pending: None,
             samples: Vec::new(),
         })
     }
@@ -98,14 +107,17 @@ impl Core {
         &self.settings
     }
 
-    /// A validated parameter change: applies from the next message on.
+    /// A validated parameter change: applies from the next message on. The motion
+    /// limits keep starting from the last published target, so a model change that
+    /// would move the foot is judged as a move: a change bigger than the limits holds
+    /// targets until a command within them arrives.
     pub fn reconfigure(&mut self, settings: Settings) -> Result<(), CoreError> {
-        let (model, measurer) = command_model(&settings)?;
+        let (model, measurer, tree) = command_model(&settings)?;
+        self.tree = tree;
         self.tracking.reconfigure(
             settings.config.tracking.pairing_tolerance,
             settings.node.tracking_timeout,
         );
-        self.gate.model_changed(&model);
         self.model = model;
         self.measurer = measurer;
         self.settings = settings;
@@ -116,9 +128,48 @@ impl Core {
         crate::urdf::to_string(&self.settings.config).map_err(|e| CoreError::Model(e.to_string()))
     }
 
+    /// The frame id foot targets are published in.
+    pub fn target_frame(&self) -> String {
+        let n = &self.settings.node;
+        if n.foot_target_frame == URDF_ROOT {
+            format!("{}{URDF_ROOT}", n.frame_prefix)
+        } else {
+            n.foot_target_frame.clone()
+        }
+    }
+
+    /// The published frame from W now, and the measured foot in it.
+    fn placement(&self, now: Instant) -> Result<Placement, Rejection> {
+        let n = &self.settings.node;
+        let frame_from_w = if n.foot_target_frame == URDF_ROOT {
+            pelvis_from_w()
+        } else {
+            let (pelvis, frame) =
+                self.tracking
+                    .fresh_pelvis(now)
+                    .ok_or_else(|| Rejection::PelvisStale {
+                        frame: n.foot_target_frame.clone(),
+                    })?;
+            if frame != n.foot_target_frame {
+                return Err(Rejection::PelvisFrame {
+                    want: n.foot_target_frame.clone(),
+                    got: frame.to_owned(),
+                });
+            }
+            tracking_from_w(pelvis, &self.settings.config.calibration)
+        };
+        Ok(Placement {
+            frame_from_w,
+            measured_foot: self
+                .tracking
+                .fresh_measured_foot_w(now)
+                .map(|p| frame_from_w * nalgebra::Point3::from(p))
+                .map(|p| p.coords),
+        })
+    }
+
     fn finish(
         &mut self,
-        before: CommandGate,
         result: Result<Accepted, Rejection>,
         stamp: Time,
         now: Instant,
@@ -126,25 +177,19 @@ impl Core {
         match result {
             Ok(acc) => {
                 self.commands.accept();
-                self.undo = Some(before);
-                let pelvis = self.tracking.fresh_pelvis(now);
-                let frame = pelvis.map_or(URDF_ROOT, |(_, f)| f).to_owned();
-                let target = foot_target(
-                    &acc.foot_w,
-                    pelvis.map(|(p, _)| p),
-                    &self.settings.config.calibration,
-                );
                 let stamp = if stamp.is_zero() { Time::now() } else { stamp };
-                Ok(pose_msg(
+                let msg = pose_msg(
                     Header {
                         stamp,
-                        frame_id: frame,
+                        frame_id: self.target_frame(),
                     },
-                    &target,
-                ))
+                    &acc.target,
+                );
+                self.pending = Some((acc, now));
+                Ok(msg)
             }
             Err(e) => {
-                self.commands.reject(&e.field(), &e.to_string());
+                self.commands.reject(e.field(), &e.to_string());
                 Err(e)
             }
         }
@@ -156,12 +201,11 @@ impl Core {
         msg: &LegJointAngles,
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
-        let measured = self.tracking.fresh_measured_foot_w(now);
-        let before = self.gate.clone();
-        let r = self
-            .gate
-            .accept(&self.model, msg.anatomical(), &msg.procedure, measured);
-        self.finish(before, r, msg.header.stamp, now)
+        let r = self.placement(now).and_then(|place| {
+            self.gate
+                .check(&self.model, msg.anatomical(), &msg.procedure, &place, now)
+        });
+        self.finish(r, msg.header.stamp, now)
     }
 
     /// A `JointState` command by canonical joint names (the configured procedure).
@@ -170,35 +214,82 @@ impl Core {
         msg: &JointState,
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
-        let measured = self.tracking.fresh_measured_foot_w(now);
-        let before = self.gate.clone();
         let r = self
             .gate
             .merge_joint_state(&msg.name, &msg.position)
-            .and_then(|a| self.gate.accept(&self.model, a, "", measured));
-        self.finish(before, r, msg.header.stamp, now)
+            .and_then(|a| {
+                let place = self.placement(now)?;
+                self.gate.check(&self.model, a, "", &place, now)
+            });
+        self.finish(r, msg.header.stamp, now)
     }
 
     /// Whether the last accepted command's target went out (counted in
-    /// `commands.targets`). If it did not, the command is undone, so the step limit and
-    /// JointState merges go on from the last target a subscriber can have seen: otherwise
-    /// two accepted steps, the first never sent, would reach the robot as one jump of
-    /// twice `max_foot_step`.
+    /// `commands.targets`). Only a target that went out becomes the reference of the
+    /// limits and of JointState merges: otherwise two accepted steps, the first never
+    /// sent, would reach the robot as one jump of twice `max_foot_step`.
     pub fn target_sent(&mut self, sent: bool) {
-        match self.undo.take() {
-            Some(gate) if !sent => self.gate = gate,
-            _ => {}
+        if let Some((acc, at)) = self.pending.take() {
+            if sent {
+                self.gate.commit(&acc, at);
+            }
         }
     }
 
-    /// A tracked pose: the `ModelError` and measured `JointState` of every sample it
-    /// completes.
+    /// The URDF's fixed joints for /tf_static (`None` with `publish_tf` off).
+    pub fn static_tf(&self) -> Option<TFMessage> {
+        let n = &self.settings.node;
+        n.publish_tf.then(|| TFMessage {
+            transforms: self
+                .tree
+                .fixed()
+                .map(|(parent, child, t)| self.transform(Time::now(), parent, child, &t))
+                .collect(),
+        })
+    }
+
+    fn transform(
+        &self,
+        stamp: Time,
+        parent: &str,
+        child: &str,
+        t: &IsometryMatrix3<f64>,
+    ) -> TransformStamped {
+        let prefix = &self.settings.node.frame_prefix;
+        TransformStamped {
+            header: Header {
+                stamp,
+                frame_id: format!("{prefix}{parent}"),
+            },
+            child_frame_id: format!("{prefix}{child}"),
+            transform: Transform::from(t),
+        }
+    }
+
+    /// The tracked leg as robot_state_publisher would put it on /tf: the tracking frame
+    /// to the URDF root, from the sample's pelvis pose and the calibration, and every
+    /// moving URDF joint at the measured values.
+    fn sample_tf(&self, s: &Sample) -> TFMessage {
+        let stamp = Time::from_nanos(s.stamp_ns);
+        let root = tracking_from_w(&s.pelvis, &self.settings.config.calibration)
+            * self.tree.root_from_w().inverse();
+        let mut first = self.transform(stamp, "", URDF_ROOT, &root);
+        first.header.frame_id = s.frame_id.clone();
+        let mut transforms = vec![first];
+        self.tree.moving(&s.measurement.angles, |parent, child, t| {
+            transforms.push(self.transform(stamp, parent, child, t))
+        });
+        TFMessage { transforms }
+    }
+
+    /// A tracked pose: the `ModelError`, measured `JointState` and (with `publish_tf`)
+    /// the /tf message of every sample it completes.
     pub fn on_pose(
         &mut self,
         body: Body,
         msg: &PoseStamped,
         now: Instant,
-    ) -> Vec<(ModelError, JointState)> {
+    ) -> Vec<(ModelError, JointState, Option<TFMessage>)> {
         let p = &msg.pose;
         let arrival = Arrival {
             position: [p.position.x, p.position.y, p.position.z],
@@ -233,7 +324,12 @@ impl Core {
                     velocity: Vec::new(),
                     effort: Vec::new(),
                 };
-                (ModelError::from_measurement(header, &s.measurement), joints)
+                let tf = self.settings.node.publish_tf.then(|| self.sample_tf(s));
+                (
+                    ModelError::from_measurement(header, &s.measurement),
+                    joints,
+                    tf,
+                )
             })
             .collect()
     }
@@ -253,8 +349,9 @@ impl Core {
         diagnostics::array(
             Time::now(),
             vec![
-                diagnostics::commands_status(&self.commands, stale.iter().any(|s| *s)),
+                diagnostics::commands_status(&self.name, &self.commands, stale.iter().any(|s| *s)),
                 diagnostics::tracking_status(
+                    &self.name,
                     &self.tracking.counts,
                     stale,
                     self.tracking.last_invalid,
@@ -271,10 +368,22 @@ mod tests {
     use crate::model::{Anatomical, Joint};
     use std::time::Duration;
 
+    const L10: f64 = 0.372;
+
+    fn settings(step: f64) -> Settings {
+        let mut s = Settings::defaults();
+        s.node.limits.max_foot_step = step;
+        s
+    }
+
     fn core(step: f64) -> Core {
-        let mut s = super::super::params::load(&[], &[]).unwrap();
-        s.node.max_foot_step = step;
-        Core::new(s).unwrap()
+        Core::new(settings(step), "leg_dh").unwrap()
+    }
+
+    fn in_world() -> Core {
+        let mut s = settings(0.02);
+        s.node.foot_target_frame = "world".into();
+        Core::new(s, "leg_dh").unwrap()
     }
 
     fn angles(knee: f64) -> LegJointAngles {
@@ -312,56 +421,107 @@ mod tests {
         }
     }
 
-    #[test]
-    fn targets_are_in_the_urdf_root_without_tracking_and_keep_the_stamp() {
-        let mut c = core(10.0);
-        let t = c.on_angles(&angles(0.5), Instant::now()).unwrap();
-        assert_eq!(t.header.frame_id, URDF_ROOT);
-        assert_eq!(t.header.stamp, Time { sec: 5, nanosec: 6 });
-        // Knee flexion swings the foot back: posterior is -x in the URDF root.
-        assert!((t.pose.position.x + 0.372 * 0.5f64.sin()).abs() < 1e-12);
-        let mut zero = angles(0.5);
-        zero.header.stamp = Time::default();
-        assert!(!c
-            .on_angles(&zero, Instant::now())
-            .unwrap()
-            .header
-            .stamp
-            .is_zero());
+    const ID: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+
+    /// The straight leg tracked with its pelvis body at `at` (identity calibration).
+    fn track(c: &mut Core, stamp: i64, frame: &str, at: [f64; 3], q: [f64; 4], now: Instant) {
+        c.on_pose(Body::Pelvis, &pose(stamp, frame, at, q), now);
+        c.on_pose(Body::Femur, &pose(stamp, frame, at, ID), now);
+        let tibia = [at[0], at[1], at[2] - 0.453];
+        c.on_pose(Body::Tibia, &pose(stamp, frame, tibia, ID), now);
+    }
+
+    fn sec(t: Instant, s: u64) -> Instant {
+        t + Duration::from_secs(s)
     }
 
     #[test]
-    fn targets_follow_a_fresh_pelvis_into_the_tracking_frame() {
-        let mut c = core(10.0);
+    fn targets_are_in_the_urdf_root_and_keep_the_stamp() {
+        let mut c = core(0.02);
         let now = Instant::now();
-        let id = [0.0, 0.0, 0.0, 1.0];
-        c.on_pose(
-            Body::Pelvis,
-            &pose(1, "optitrack", [1.0, 0.0, 0.0], id),
-            now,
-        );
-        c.on_pose(Body::Femur, &pose(1, "optitrack", [1.0, 0.0, 0.0], id), now);
-        let out = c.on_pose(
-            Body::Tibia,
-            &pose(1, "optitrack", [1.0, 0.0, -0.453], id),
-            now,
-        );
-        assert_eq!(out.len(), 1);
-        assert_eq!(out[0].0.header.frame_id, "optitrack");
-        assert_eq!(out[0].1.name.len(), 10);
-        assert_eq!(c.tick(now), Some(false));
+        let t = c.on_angles(&angles(0.05), now).unwrap();
+        assert_eq!(t.header.frame_id, URDF_ROOT);
+        assert_eq!(t.header.stamp, Time { sec: 5, nanosec: 6 });
+        // Knee flexion swings the foot back: posterior is -x in the URDF root.
+        assert!((t.pose.position.x + L10 * 0.05f64.sin()).abs() < 1e-12);
+        let mut zero = angles(0.05);
+        zero.header.stamp = Time::default();
+        assert!(!c.on_angles(&zero, now).unwrap().header.stamp.is_zero());
+    }
+
+    #[test]
+    fn the_frame_never_follows_the_pelvis_tracking() {
+        let mut c = core(0.02);
+        let now = Instant::now();
+        track(&mut c, 1, "optitrack", [1.0, 0.0, 0.0], ID, now);
         let t = c.on_angles(&angles(0.0), now).unwrap();
-        assert_eq!(t.header.frame_id, "optitrack");
-        assert!((t.pose.position.x - 1.0).abs() < 1e-12);
-        // Stale pelvis: back to the URDF root.
+        assert_eq!(t.header.frame_id, URDF_ROOT);
+        assert!((t.pose.position.z + 0.825).abs() < 1e-12 && t.pose.position.x.abs() < 1e-12);
         let later = now + Duration::from_millis(200);
-        assert_eq!(c.tick(later), Some(true));
+        assert!(c.tracking.is_stale(later));
         assert_eq!(
             c.on_angles(&angles(0.0), later).unwrap().header.frame_id,
             URDF_ROOT
         );
-        let d = c.diagnostics(later);
-        assert_eq!(d.status[1].level, diagnostics::WARN);
+        // A frame prefix names the same root.
+        let mut s = settings(0.02);
+        s.node.frame_prefix = "left/".into();
+        let mut c = Core::new(s, "left_leg").unwrap();
+        assert_eq!(
+            c.on_angles(&angles(0.0), now).unwrap().header.frame_id,
+            "left/pelvis"
+        );
+        assert_eq!(c.diagnostics(now).status[0].name, "left_leg: commands");
+    }
+
+    #[test]
+    fn in_the_trackers_frame_a_target_needs_a_fresh_pelvis_in_that_frame() {
+        let mut c = in_world();
+        let now = Instant::now();
+        let e = c.on_angles(&angles(0.0), now).unwrap_err();
+        assert_eq!(e.field(), "foot_target_frame");
+        assert!(e.to_string().contains("pelvis tracking is stale"), "{e}");
+        track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
+        let t = c.on_angles(&angles(0.0), now).unwrap();
+        assert_eq!(t.header.frame_id, "world");
+        let p = t.pose.position;
+        assert!((p.x - 1.0).abs() < 1e-12 && (p.y - 2.0).abs() < 1e-12);
+        assert!((p.z - (3.0 - 0.825)).abs() < 1e-12);
+        c.target_sent(true);
+        let later = now + Duration::from_millis(200);
+        let e = c.on_angles(&angles(0.0), later).unwrap_err();
+        assert!(e.to_string().contains("pelvis tracking is stale"), "{e}");
+        // Fresh, but in another frame.
+        track(&mut c, 2, "optitrack", [1.0, 2.0, 3.0], ID, later);
+        let e = c.on_angles(&angles(0.0), later).unwrap_err();
+        assert!(e.to_string().contains("'optitrack'"), "{e}");
+        assert_eq!(c.commands.rejected, 3);
+    }
+
+    #[test]
+    fn a_pelvis_outlier_is_a_move_the_limits_refuse() {
+        let mut c = in_world();
+        let now = Instant::now();
+        track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
+        c.on_angles(&angles(0.0), now).unwrap();
+        c.target_sent(true);
+        // 100 m away and turned half a turn about z.
+        let t1 = sec(now, 1);
+        track(
+            &mut c,
+            2,
+            "world",
+            [101.0, 2.0, 3.0],
+            [0.0, 0.0, 1.0, 0.0],
+            t1,
+        );
+        let e = c.on_angles(&angles(0.0), t1).unwrap_err();
+        match e {
+            super::super::commands::Rejection::Step { distance, .. } => {
+                assert!((distance - 100.0).abs() < 1e-9, "{distance}")
+            }
+            e => panic!("{e}"),
+        }
     }
 
     #[test]
@@ -382,10 +542,15 @@ mod tests {
             c.on_joint_state(&js, Instant::now()).unwrap_err().field(),
             "name"
         );
+        assert_eq!(
+            c.on_joint_state(&JointState::default(), Instant::now())
+                .unwrap_err()
+                .field(),
+            "name"
+        );
         let d = c.diagnostics(Instant::now());
         assert_eq!(d.status[0].level, diagnostics::WARN);
-        assert_eq!(c.commands.rejected, 2);
-        // A big but valid step.
+        assert_eq!(c.commands.rejected, 3);
         assert_eq!(
             c.on_angles(&angles(1.0), Instant::now())
                 .unwrap_err()
@@ -395,31 +560,25 @@ mod tests {
     }
 
     #[test]
-    fn a_target_that_was_not_sent_is_not_the_step_reference() {
-        // Knee flexion swings the foot, 0.372 m below the knee, on a chord 2 L sin(θ/2):
-        // 0.04 rad is 14.88 mm from the straight leg and 0.08 rad 29.75 mm, with a
-        // 20 mm limit.
-        let chord = |t: f64| 2.0 * 0.372 * (t / 2.0).sin();
+    fn a_target_that_was_not_sent_is_not_the_reference() {
+        // 0.04 rad is a 14.88 mm chord from the straight leg, 0.08 rad 29.75 mm.
+        let chord = |t: f64| 2.0 * L10 * (t / 2.0).sin();
         assert!(chord(0.04) < 0.02 && chord(0.08) > 0.02 && chord(0.08) - chord(0.04) < 0.02);
         let now = Instant::now();
-
-        // Sent: 0.04 then 0.08 are each one step.
         let mut c = core(0.02);
         c.on_angles(&angles(0.04), now).unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), now).unwrap();
+        c.on_angles(&angles(0.08), sec(now, 1)).unwrap();
 
-        // 0.04 accepted but not sent: 0.08 is two steps from the straight leg, the last
-        // target that went out.
         let mut c = core(0.02);
         c.on_angles(&angles(0.04), now).unwrap();
         c.target_sent(false);
-        let e = c.on_angles(&angles(0.08), now).unwrap_err();
+        let e = c.on_angles(&angles(0.08), sec(now, 1)).unwrap_err();
         assert_eq!(e.field(), "max_foot_step");
         assert!(e.to_string().contains("straight leg"), "{e}");
-        c.on_angles(&angles(0.04), now).unwrap();
+        c.on_angles(&angles(0.04), sec(now, 2)).unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), now).unwrap();
+        c.on_angles(&angles(0.08), sec(now, 3)).unwrap();
     }
 
     #[test]
@@ -428,7 +587,7 @@ mod tests {
         let mut c = core(0.02);
         let sent = c.on_angles(&angles(0.04), now).unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), now).unwrap();
+        c.on_angles(&angles(0.08), sec(now, 1)).unwrap();
         c.target_sent(false);
         let js = JointState {
             name: vec!["hip_adduction".into()],
@@ -436,10 +595,80 @@ mod tests {
             ..Default::default()
         };
         // Knee flexion stays 0.04 (what went out), not 0.08.
-        let t = c.on_joint_state(&js, now).unwrap();
+        let t = c.on_joint_state(&js, sec(now, 2)).unwrap();
         let (a, b) = (t.pose.position, sent.pose.position);
         assert!(
             (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12 && (a.z - b.z).abs() < 1e-12
+        );
+    }
+
+    #[test]
+    fn a_model_change_is_judged_as_a_move_from_the_last_published_target() {
+        let now = Instant::now();
+        let mut c = core(0.02);
+        c.on_angles(&angles(0.0), now).unwrap();
+        c.target_sent(true);
+        let mut s = c.settings().clone();
+        s.config.femur_length = 0.60;
+        c.reconfigure(s).unwrap();
+        // The same command: the foot is 0.147 m lower in the new model.
+        let e = c.on_angles(&angles(0.0), sec(now, 1)).unwrap_err();
+        match e {
+            super::super::commands::Rejection::Step { distance, .. } => {
+                assert!((distance - 0.147).abs() < 1e-12, "{distance}")
+            }
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn tf_composes_from_the_tracking_frame_to_the_tracked_foot() {
+        let mut c = core(0.02);
+        let now = Instant::now();
+        // Pelvis body at (1, 2, 3) turned 90 deg about z; the straight leg below it.
+        let q = [
+            0.0,
+            0.0,
+            std::f64::consts::FRAC_1_SQRT_2,
+            std::f64::consts::FRAC_1_SQRT_2,
+        ];
+        c.on_pose(Body::Pelvis, &pose(7, "world", [1.0, 2.0, 3.0], q), now);
+        c.on_pose(Body::Femur, &pose(7, "world", [1.0, 2.0, 3.0], q), now);
+        let out = c.on_pose(
+            Body::Tibia,
+            &pose(7, "world", [1.0, 2.0, 3.0 - 0.453], q),
+            now,
+        );
+        let tf = out[0].2.as_ref().unwrap();
+        assert_eq!(tf.transforms[0].header.frame_id, "world");
+        assert_eq!(tf.transforms[0].child_frame_id, "pelvis");
+        assert!(tf
+            .transforms
+            .iter()
+            .all(|t| t.header.stamp == Time::from_nanos(7)));
+        // Walk from the root to `foot` through /tf and /tf_static.
+        let statics = c.static_tf().unwrap();
+        let all: Vec<&TransformStamped> = tf.transforms.iter().chain(&statics.transforms).collect();
+        let iso = |t: &TransformStamped| {
+            let r = &t.transform.rotation;
+            let v = &t.transform.translation;
+            IsometryMatrix3::from_parts(
+                nalgebra::Translation3::new(v.x, v.y, v.z),
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z))
+                    .to_rotation_matrix(),
+            )
+        };
+        let mut frame = "foot".to_owned();
+        let mut chain = IsometryMatrix3::identity();
+        while frame != "world" {
+            let t = all.iter().find(|t| t.child_frame_id == frame).unwrap();
+            chain = iso(t) * chain;
+            frame = t.header.frame_id.clone();
+        }
+        let foot = chain.translation.vector;
+        assert!(
+            (foot - nalgebra::Vector3::new(1.0, 2.0, 3.0 - 0.825)).norm() < 1e-12,
+            "{foot}"
         );
     }
 
@@ -451,7 +680,7 @@ mod tests {
             let q = [v, v, v, v];
             for b in Body::ALL {
                 c.on_pose(b, &pose(i64::MAX, "", [v, v, v], q), now);
-                c.on_pose(b, &pose(i64::MIN, "", [v, v, v], [0.0, 0.0, 0.0, 1.0]), now);
+                c.on_pose(b, &pose(i64::MIN, "", [v, v, v], ID), now);
             }
             let mut a = angles(v);
             a.procedure = "\0".repeat(3);

@@ -9,9 +9,10 @@ pub const OK: u8 = 0;
 pub const WARN: u8 = 1;
 pub const ERROR: u8 = 2;
 
-pub const COMMANDS_NAME: &str = "leg_dh: commands";
-pub const TRACKING_NAME: &str = "leg_dh: tracking";
-pub const HARDWARE_ID: &str = "leg_dh";
+/// Status names are "<node name>: commands" and "<node name>: tracking", so two legs
+/// on one `/diagnostics` stay apart.
+pub const COMMANDS: &str = "commands";
+pub const TRACKING: &str = "tracking";
 
 /// What became of the samples an output was given. DDS refuses a sample when a matched
 /// reliable subscriber has left too many unacknowledged (a hung controller); the node then
@@ -85,7 +86,7 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
 }
 
 /// The command status. `tracking_stale`: targets fall back to the URDF `pelvis` frame.
-pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
+pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
     let (level, message) = if s.last_was_rejected {
         (WARN, format!("command rejected: {}", s.last_rejection))
     } else if s.targets.failing() {
@@ -103,9 +104,9 @@ pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStat
     };
     DiagnosticStatus {
         level,
-        name: COMMANDS_NAME.into(),
+        name: format!("{node}: {COMMANDS}"),
         message,
-        hardware_id: HARDWARE_ID.into(),
+        hardware_id: node.to_owned(),
         values: vec![
             kv("accepted", s.accepted),
             kv("rejected", s.rejected),
@@ -121,11 +122,13 @@ pub fn commands_status(s: &CommandStats, tracking_stale: bool) -> DiagnosticStat
 pub struct TrackingOutputs {
     pub model_error: SendStats,
     pub joint_states: SendStats,
+    pub tf: SendStats,
 }
 
 /// The tracking status: WARN while any body is stale, ERROR while the latest pose or
 /// sample was refused (NaN, non-unit quaternion, degenerate geometry), else OK.
 pub fn tracking_status(
+    node: &str,
     c: &TrackingCounts,
     stale: [bool; 3],
     last_invalid: bool,
@@ -155,9 +158,9 @@ pub fn tracking_status(
     };
     DiagnosticStatus {
         level,
-        name: TRACKING_NAME.into(),
+        name: format!("{node}: {TRACKING}"),
         message,
-        hardware_id: HARDWARE_ID.into(),
+        hardware_id: node.to_owned(),
         values: vec![
             kv("accepted", c.measured),
             kv("rejected", c.rejected),
@@ -169,6 +172,7 @@ pub fn tracking_status(
             kv("out_of_order", c.out_of_order),
             kv("not_sent", outputs.model_error.not_sent),
             kv("joint_states_not_sent", outputs.joint_states.not_sent),
+            kv("tf_not_sent", outputs.tf.not_sent),
         ],
     }
 }
@@ -194,14 +198,14 @@ mod tests {
     #[test]
     fn a_rejection_warns_until_a_command_is_accepted() {
         let mut s = CommandStats::default();
-        assert_eq!(commands_status(&s, true).level, OK);
+        assert_eq!(commands_status("leg_dh", &s, true).level, OK);
         s.reject("knee_varus", "value NaN is not a finite number");
-        let st = commands_status(&s, true);
+        let st = commands_status("leg_dh", &s, true);
         assert_eq!(st.level, WARN);
         assert_eq!(value(&st, "rejected"), "1");
         assert!(value(&st, "last_rejection").starts_with("knee_varus:"));
         s.accept();
-        let st = commands_status(&s, false);
+        let st = commands_status("leg_dh", &s, false);
         assert_eq!(st.level, OK);
         assert_eq!(value(&st, "accepted"), "1");
         assert_eq!(value(&st, "stale"), "false");
@@ -212,18 +216,24 @@ mod tests {
         let c = TrackingCounts::default();
         let o = TrackingOutputs::default();
         assert_eq!(
-            tracking_status(&c, [false, true, false], false, &o).level,
+            tracking_status("leg_dh", &c, [false, true, false], false, &o).level,
             WARN
         );
         assert_eq!(
             value(
-                &tracking_status(&c, [false, true, false], false, &o),
+                &tracking_status("leg_dh", &c, [false, true, false], false, &o),
                 "stale"
             ),
             "femur"
         );
-        assert_eq!(tracking_status(&c, [false; 3], true, &o).level, ERROR);
-        assert_eq!(tracking_status(&c, [false; 3], false, &o).level, OK);
+        assert_eq!(
+            tracking_status("leg_dh", &c, [false; 3], true, &o).level,
+            ERROR
+        );
+        assert_eq!(
+            tracking_status("leg_dh", &c, [false; 3], false, &o).level,
+            OK
+        );
     }
 
     #[test]
@@ -244,28 +254,30 @@ mod tests {
         let mut c = CommandStats::default();
         c.accept();
         c.targets.not_sent();
-        let st = commands_status(&c, false);
+        let st = commands_status("leg_dh", &c, false);
         assert_eq!(st.level, WARN);
         assert!(st.message.contains("not sent"), "{}", st.message);
         assert_eq!(value(&st, "not_sent"), "1");
         // A rejection names its field first; the unsent target is still counted.
         c.reject("knee_gap", "below its limit");
-        assert!(commands_status(&c, false).message.contains("knee_gap"));
+        assert!(commands_status("leg_dh", &c, false)
+            .message
+            .contains("knee_gap"));
         c.accept();
         c.targets.sent();
-        let st = commands_status(&c, false);
+        let st = commands_status("leg_dh", &c, false);
         assert_eq!((st.level, value(&st, "not_sent")), (OK, "1"));
 
         let mut o = TrackingOutputs::default();
         o.model_error.not_sent();
         o.joint_states.not_sent();
         o.joint_states.not_sent();
-        let st = tracking_status(&TrackingCounts::default(), [false; 3], false, &o);
+        let st = tracking_status("leg_dh", &TrackingCounts::default(), [false; 3], false, &o);
         assert_eq!(st.level, WARN);
         assert_eq!(value(&st, "not_sent"), "1");
         assert_eq!(value(&st, "joint_states_not_sent"), "2");
         o.model_error.sent();
-        let st = tracking_status(&TrackingCounts::default(), [false; 3], false, &o);
+        let st = tracking_status("leg_dh", &TrackingCounts::default(), [false; 3], false, &o);
         assert_eq!(st.level, OK);
     }
 }

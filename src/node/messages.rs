@@ -3,7 +3,8 @@
 
 pub use crate::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, LegJointAngles, ModelError,
-    Point, Pose, PoseStamped, Quaternion, RosMessage, StringMsg, Time, Vector3,
+    Point, Pose, PoseStamped, Quaternion, RosMessage, StringMsg, TFMessage, Time, Transform,
+    TransformStamped, Vector3,
 };
 
 macro_rules! ros2_message {
@@ -19,4 +20,5 @@ ros2_message!(
     ModelError,
     PoseStamped,
     StringMsg,
+    TFMessage,
 );

@@ -14,8 +14,8 @@ pub mod diagnostics;
 pub mod goodbye;
 pub mod messages;
 pub mod param_gate;
-pub mod params;
 pub mod ros;
+pub mod throttle;
 pub mod tracking;
 
 pub use ros::{run, NodeError};

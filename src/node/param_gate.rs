@@ -1,163 +1,285 @@
-//! Run-time parameter sets, all-or-nothing per request.
+//! The node's parameter services, without DDS: what `get`, `get_types`, `list`,
+//! `describe`, `set` and `set_atomically` answer. The node serves these itself rather
+//! than through ros2-client's parameter store, whose validator sees one value at a time
+//! (so an atomic request could not be judged whole, and a refused one could leave
+//! values behind) and whose descriptors carry no range or description.
 //!
-//! ros2-client calls the node's validator once per parameter of a request, then its set
-//! action once per parameter, storing each value after its action succeeds
-//! (`SetParametersAtomically`: validate all, then apply all; `SetParameters`: validate
-//! and apply one by one). Validating each value alone against the current map would
-//! refuse jointly valid changes (a joint range moved past its old upper bound: new lower
-//! first) and, worse, let a jointly invalid batch be applied up to its first failing
-//! member. So the validator only checks what a value can be judged on alone (known
-//! name, same type, not start-up only) and remembers it; the first set action of the
-//! request judges the whole request at once against the model, and either refuses it
-//! before anything is stored or accepts it whole. The later set actions of that request
-//! only confirm their part.
-//!
-//! The validator calls since the last set action are "the request". A request that
-//! ros2-client aborts after some of its values passed here (a later name unknown to it)
-//! leaves those behind; they are dropped when the next request starts (by age or a
-//! repeated name). If one were still there, it could only add a refusal: every
-//! accepted map is checked whole by [`params::build`], so the model is never invalid.
+//! Every request goes through [`judge_request`]: all or nothing, duplicates refused,
+//! read-only names refused, types and ranges from the schema. `SetParameters` judges
+//! each of its parameters as its own request, in order, as rcl does.
 
-use std::time::{Duration, Instant};
-
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces::ListParametersResult;
 use ros2_client::ParameterValue;
 
-use super::params::{self, Params, Settings};
+use crate::params::{self, judge_request, lookup, Params, Settings, Value};
 
-/// Validator calls older than this belong to an earlier request (one request's
-/// validate and apply phases are one synchronous call in the spinner).
-const REQUEST_WINDOW: Duration = Duration::from_secs(1);
+/// ParameterType codes (rcl_interfaces/msg/ParameterType).
+mod code {
+    pub const NOT_SET: u8 = 0;
+    pub const BOOL: u8 = 1;
+    pub const DOUBLE: u8 = 3;
+    pub const STRING: u8 = 4;
+    pub const DOUBLE_ARRAY: u8 = 8;
+    pub const STRING_ARRAY: u8 = 9;
+}
+
+pub fn to_ros(v: &Value) -> ParameterValue {
+    match v {
+        Value::Bool(b) => ParameterValue::Boolean(*b),
+        Value::Double(x) => ParameterValue::Double(*x),
+        Value::String(s) => ParameterValue::String(s.clone()),
+        Value::Doubles(xs) => ParameterValue::DoubleArray(xs.clone()),
+        Value::Strings(ss) => ParameterValue::StringArray(ss.clone()),
+    }
+}
+
+/// A wire value as ours; types we never declare are refused by name.
+pub fn from_ros(v: ParameterValue) -> Result<Value, String> {
+    Ok(match v {
+        ParameterValue::Boolean(b) => Value::Bool(b),
+        ParameterValue::Double(x) => Value::Double(x),
+        ParameterValue::String(s) => Value::String(s),
+        ParameterValue::DoubleArray(xs) => Value::Doubles(xs),
+        ParameterValue::StringArray(ss) => Value::Strings(ss),
+        ParameterValue::NotSet => return Err("got no value (NOT_SET)".into()),
+        ParameterValue::Integer(i) => return Err(format!("got an integer ({i})")),
+        ParameterValue::ByteArray(_) => return Err("got a byte array".into()),
+        ParameterValue::BooleanArray(_) => return Err("got a bool array".into()),
+        ParameterValue::IntegerArray(_) => return Err("got an integer array".into()),
+    })
+}
+
+fn type_code(v: &Value) -> u8 {
+    match v {
+        Value::Bool(_) => code::BOOL,
+        Value::Double(_) => code::DOUBLE,
+        Value::String(_) => code::STRING,
+        Value::Doubles(_) => code::DOUBLE_ARRAY,
+        Value::Strings(_) => code::STRING_ARRAY,
+    }
+}
+
+fn result(r: Result<(), String>) -> raw::SetParametersResult {
+    match r {
+        Ok(()) => raw::SetParametersResult {
+            successful: true,
+            reason: String::new(),
+        },
+        Err(reason) => raw::SetParametersResult {
+            successful: false,
+            reason,
+        },
+    }
+}
+
+/// What an accepted request changed: the new settings and the values to announce.
+#[derive(Debug)]
+pub struct Applied {
+    pub settings: Settings,
+    pub changed: Vec<(String, Value)>,
+}
 
 #[derive(Debug)]
 pub struct ParamGate {
     current: Params,
-    /// Validated, not yet applied: (name, value, when).
-    pending: Vec<(String, ParameterValue, Instant)>,
-    /// Applied as part of the accepted request, waiting for their own set action.
-    accepted: Vec<(String, ParameterValue)>,
 }
 
 impl ParamGate {
-    pub fn new(declared: Params) -> Self {
-        Self {
-            current: declared,
-            pending: Vec::new(),
-            accepted: Vec::new(),
-        }
+    pub fn new(current: Params) -> Self {
+        Self { current }
     }
 
     pub fn current(&self) -> &Params {
         &self.current
     }
 
-    /// What can be said of `name := value` alone.
-    pub fn validate(&mut self, name: &str, value: &ParameterValue) -> Result<(), String> {
-        let now = Instant::now();
-        self.accepted.clear();
-        self.pending
-            .retain(|(n, _, at)| n != name && now.duration_since(*at) < REQUEST_WINDOW);
-        let checked = self.check_alone(name, value);
-        match checked {
-            Ok(()) => self.pending.push((name.to_owned(), value.clone(), now)),
-            Err(_) => self.pending.clear(), // the request is refused as a whole
-        }
-        checked
-    }
-
-    fn check_alone(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
-        let Some(old) = self.current.get(name) else {
-            return Err(format!("{name}: no such parameter"));
-        };
-        if std::mem::discriminant(old) != std::mem::discriminant(value) {
-            return Err(format!(
-                "{name}: expected a value of type {:?}",
-                old.to_parameter_type()
-            ));
-        }
-        if old != value && params::is_startup_only(name) {
-            return Err(format!(
-                "{name}: topic names are read at start-up only (--params-file, -p or -r); restart the node to change it"
-            ));
-        }
-        Ok(())
-    }
-
-    /// The set action: `Some(settings)` when the request changes the model (once per
-    /// request, on its first set action), `None` when there is nothing new to apply.
-    pub fn apply(
-        &mut self,
-        name: &str,
-        value: &ParameterValue,
-    ) -> Result<Option<Settings>, String> {
-        if let Some(i) = self
-            .accepted
+    pub fn get(&self, names: &[String]) -> Vec<raw::ParameterValue> {
+        names
             .iter()
-            .position(|(n, v)| n == name && v == value)
-        {
-            self.accepted.remove(i);
-            return Ok(None); // part of a request accepted whole
+            .map(|n| {
+                self.current
+                    .get(n)
+                    .map_or(ParameterValue::NotSet, to_ros)
+                    .into()
+            })
+            .collect()
+    }
+
+    pub fn types(&self, names: &[String]) -> Vec<u8> {
+        names
+            .iter()
+            .map(|n| self.current.get(n).map_or(code::NOT_SET, type_code))
+            .collect()
+    }
+
+    /// `ListParameters` as rclcpp answers it: with no prefixes, names with fewer than
+    /// `depth` dots (0: any); otherwise names equal to a prefix or under `prefix.`
+    /// within `depth` further levels. `prefixes`: the namespaces of the listed names.
+    pub fn list(&self, prefixes: &[String], depth: u64) -> ListParametersResult {
+        let within = |rest: &str| depth == 0 || (rest.matches('.').count() as u64) < depth;
+        let mut out = ListParametersResult {
+            names: vec![],
+            prefixes: vec![],
+        };
+        for name in self.current.keys() {
+            let listed = if prefixes.is_empty() {
+                within(name)
+            } else {
+                prefixes.iter().any(|p| {
+                    name == p
+                        || name
+                            .strip_prefix(p.as_str())
+                            .and_then(|r| r.strip_prefix('.'))
+                            .is_some_and(within)
+                })
+            };
+            if listed {
+                out.names.push(name.clone());
+                if let Some((ns, _)) = name.rsplit_once('.') {
+                    if !out.prefixes.iter().any(|p| p == ns) {
+                        out.prefixes.push(ns.to_owned());
+                    }
+                }
+            }
         }
-        self.accepted.clear();
-        let mut request: Vec<(String, ParameterValue)> =
-            self.pending.drain(..).map(|(n, v, _)| (n, v)).collect();
-        if !request.iter().any(|(n, v)| n == name && v == value) {
-            // Not validated just before (a declaration at start-up): judged alone.
-            self.check_alone(name, value)?;
-            request = vec![(name.to_owned(), value.clone())];
+        out
+    }
+
+    pub fn describe(&self, names: &[String]) -> Vec<raw::ParameterDescriptor> {
+        names
+            .iter()
+            .map(|name| match (self.current.get(name), lookup(name)) {
+                (Some(v), Some(spec)) => {
+                    let c = params::constraint(&spec);
+                    raw::ParameterDescriptor {
+                        name: name.clone(),
+                        r#type: type_code(v),
+                        description: if c.is_empty() {
+                            spec.description.clone()
+                        } else {
+                            format!("{} ({c})", spec.description)
+                        },
+                        additional_constraints: format!(
+                            "layer: {}; a set is judged with the whole parameter map (joint \
+                             limits contain 0, knots increasing and of equal length)",
+                            spec.layer.name()
+                        ),
+                        read_only: spec.read_only,
+                        dynamic_typing: false,
+                        floating_point_range: spec
+                            .kind
+                            .range()
+                            .map(|(from_value, to_value)| raw::FloatingPointRange {
+                                from_value,
+                                to_value,
+                                step: 0.0,
+                            })
+                            .into_iter()
+                            .collect(),
+                        integer_range: vec![],
+                    }
+                }
+                _ => raw::ParameterDescriptor {
+                    name: name.clone(),
+                    r#type: code::NOT_SET,
+                    description: "no such parameter".into(),
+                    additional_constraints: String::new(),
+                    read_only: true,
+                    dynamic_typing: false,
+                    floating_point_range: vec![],
+                    integer_range: vec![],
+                },
+            })
+            .collect()
+    }
+
+    fn judge(&mut self, request: Vec<raw::Parameter>) -> Result<Option<Applied>, String> {
+        let mut typed = Vec::with_capacity(request.len());
+        for p in request {
+            let value = from_ros(ParameterValue::from(p.value)).map_err(|why| {
+                let want = lookup(&p.name).map_or("a declared type", |s| s.kind.ty().name());
+                format!("{}: expected {want}, {why}", p.name)
+            })?;
+            typed.push((p.name, value));
         }
-        let mut next = self.current.clone();
-        for (n, v) in &request {
-            next.insert(n.clone(), v.clone());
-        }
+        let (next, settings) = judge_request(&self.current, &typed).map_err(|e| e.to_string())?;
         if next == self.current {
-            return Ok(None); // the initial declaration, or a set to the same values
+            return Ok(None);
         }
-        let settings = params::build(&next).map_err(|e| e.to_string())?;
-        self.current = next;
-        self.accepted = request
+        let changed = typed
             .into_iter()
-            .filter(|(n, v)| !(n == name && v == value))
+            .filter(|(n, v)| self.current.get(n) != Some(v))
             .collect();
-        Ok(Some(settings))
+        self.current = next;
+        Ok(Some(Applied { settings, changed }))
+    }
+
+    /// `SetParameters`: each parameter its own request, in order.
+    pub fn set(
+        &mut self,
+        request: Vec<raw::Parameter>,
+    ) -> (Vec<raw::SetParametersResult>, Option<Applied>) {
+        let mut results = Vec::with_capacity(request.len());
+        let mut last: Option<Applied> = None;
+        for (i, p) in request.iter().enumerate() {
+            // A name repeated in one SetParameters is refused at its repeats: the caller
+            // cannot know which of the values would win.
+            if request[..i].iter().any(|q| q.name == p.name) {
+                results.push(result(Err(format!(
+                    "{}: named twice in one request",
+                    p.name
+                ))));
+                continue;
+            }
+            match self.judge(vec![p.clone()]) {
+                Ok(applied) => {
+                    if let Some(a) = applied {
+                        let mut changed = last.map(|l| l.changed).unwrap_or_default();
+                        changed.extend(a.changed);
+                        last = Some(Applied {
+                            settings: a.settings,
+                            changed,
+                        });
+                    }
+                    results.push(result(Ok(())));
+                }
+                Err(why) => results.push(result(Err(why))),
+            }
+        }
+        (results, last)
+    }
+
+    /// `SetParametersAtomically`: all or nothing.
+    pub fn set_atomically(
+        &mut self,
+        request: Vec<raw::Parameter>,
+    ) -> (raw::SetParametersResult, Option<Applied>) {
+        match self.judge(request) {
+            Ok(applied) => (result(Ok(())), applied),
+            Err(why) => (result(Err(why)), None),
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Joint;
 
     fn gate() -> ParamGate {
-        let s = params::load(&[crate::config::DEFAULT_YAML.to_owned()], &[]).unwrap();
-        ParamGate::new(params::declared(&s).unwrap())
+        ParamGate::new(params::defaults())
+    }
+
+    fn p(name: &str, v: ParameterValue) -> raw::Parameter {
+        raw::Parameter {
+            name: name.into(),
+            value: v.into(),
+        }
     }
 
     fn d(v: f64) -> ParameterValue {
         ParameterValue::Double(v)
-    }
-
-    const LO: &str = "joint_limits.knee_flexion.lower";
-    const HI: &str = "joint_limits.knee_flexion.upper";
-
-    /// The default knee flexion range, read from the shipped file (not from the code).
-    fn default_knee_range() -> (f64, f64) {
-        let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(crate::config::DEFAULT_YAML).unwrap();
-        let k = &y["leg_dh"]["ros__parameters"]["joint_limits"]["knee_flexion"];
-        (k["lower"].as_f64().unwrap(), k["upper"].as_f64().unwrap())
-    }
-
-    #[test]
-    fn a_single_set_is_judged_against_the_model() {
-        let mut g = gate();
-        let (lo, _) = default_knee_range();
-        g.validate(HI, &d(-1.0)).unwrap(); // a double: fine alone
-        let e = g.apply(HI, &d(-1.0)).unwrap_err();
-        assert!(e.contains("knee_flexion"), "{e}");
-        assert_eq!(g.current()[HI], d(default_knee_range().1));
-        g.validate(LO, &d(lo - 0.1)).unwrap();
-        let s = g.apply(LO, &d(lo - 0.1)).unwrap().unwrap();
-        let k = s.config.limits.get(crate::model::Joint::KneeFlexion);
-        assert_eq!(k.lower, lo - 0.1);
-        assert_eq!(g.current()[LO], d(lo - 0.1));
     }
 
     #[test]
@@ -166,64 +288,152 @@ mod tests {
         // A fourth coupling knot: either array alone has the wrong length.
         let flex = ParameterValue::DoubleArray(vec![0.0, 1.0, 1.5, 2.0]);
         let slide = ParameterValue::DoubleArray(vec![0.0, 0.01, 0.014, 0.02]);
-        assert!(params::check_set(g.current(), "coupling.flexion_knots", &flex).is_err());
-        assert!(params::check_set(g.current(), "coupling.sliding_knots", &slide).is_err());
-        g.validate("coupling.flexion_knots", &flex).unwrap();
-        g.validate("coupling.sliding_knots", &slide).unwrap();
-        let s = g
-            .apply("coupling.flexion_knots", &flex)
-            .unwrap()
-            .expect("the request changes the model");
-        assert_eq!(s.config.coupling.flexion_knots, vec![0.0, 1.0, 1.5, 2.0]);
+        let (r, a) = g.set(vec![p("coupling.flexion_knots", flex.clone())]);
+        assert!(!r[0].successful && a.is_none(), "{r:?}");
+        let (r, a) = g.set_atomically(vec![
+            p("coupling.flexion_knots", flex),
+            p("coupling.sliding_knots", slide),
+        ]);
+        assert!(r.successful, "{r:?}");
+        let a = a.unwrap();
         assert_eq!(
-            s.config.coupling.sliding_knots,
-            vec![0.0, 0.01, 0.014, 0.02]
+            a.settings.config.coupling.flexion_knots,
+            [0.0, 1.0, 1.5, 2.0]
         );
-        // The second set action of the same request only confirms its part.
-        assert_eq!(g.apply("coupling.sliding_knots", &slide).unwrap(), None);
-        assert_eq!(g.current()["coupling.sliding_knots"], slide);
+        assert_eq!(a.changed.len(), 2);
     }
 
     #[test]
-    fn an_atomic_request_with_a_bad_member_changes_nothing() {
+    fn a_refused_request_changes_nothing_now_or_later() {
         let mut g = gate();
         let before = g.current().clone();
-        g.validate("max_foot_step", &d(0.01)).unwrap();
-        g.validate(HI, &d(-1.0)).unwrap(); // a double: nothing to say alone
-        let e = g.apply("max_foot_step", &d(0.01)).unwrap_err();
-        assert!(e.contains("knee_flexion"), "{e}");
+        let (r, a) = g.set_atomically(vec![
+            p("max_foot_step", d(0.05)),
+            p("no_such_parameter", d(1.0)),
+        ]);
+        assert!(!r.successful && a.is_none());
+        assert!(r.reason.contains("no_such_parameter"), "{}", r.reason);
         assert_eq!(g.current(), &before);
-        // ros2-client stops at the first failure; the next request starts clean.
-        g.validate("max_foot_step", &d(0.01)).unwrap();
-        let s = g.apply("max_foot_step", &d(0.01)).unwrap().unwrap();
-        assert_eq!(s.node.max_foot_step, 0.01);
+        // The next, unrelated set applies only itself.
+        let (r, a) = g.set(vec![p("diagnostics_period", d(2.0))]);
+        assert!(r[0].successful);
+        assert_eq!(a.unwrap().settings.node.limits.max_foot_step, 0.02);
+        assert_eq!(g.current()["max_foot_step"], Value::Double(0.02));
     }
 
     #[test]
-    fn names_types_and_startup_only_keys_are_refused_alone() {
+    fn a_name_twice_is_refused_whole() {
         let mut g = gate();
-        assert!(g
-            .validate("no.such", &d(1.0))
-            .unwrap_err()
-            .contains("no such"));
-        let e = g
-            .validate("max_foot_step", &ParameterValue::String("x".into()))
-            .unwrap_err();
-        assert!(e.contains("type"), "{e}");
-        let topic = "topics.foot_target";
-        let e = g
-            .validate(topic, &ParameterValue::String("/elsewhere".into()))
-            .unwrap_err();
-        assert!(e.contains("start-up"), "{e}");
+        let before = g.current().clone();
+        let (r, _) = g.set_atomically(vec![
+            p("patient.femur_length", d(0.5)),
+            p("patient.femur_length", d(-1.0)),
+        ]);
+        assert!(!r.successful && r.reason.contains("twice"), "{}", r.reason);
+        let (r, _) = g.set_atomically(vec![
+            p("patient.femur_length", d(0.5)),
+            p("patient.femur_length", d(0.5)),
+        ]);
+        assert!(!r.successful);
+        assert_eq!(g.current(), &before);
     }
 
     #[test]
-    fn the_startup_declarations_change_nothing() {
+    fn values_that_defeat_a_safety_rule_are_refused_with_the_range() {
         let mut g = gate();
-        let declared = g.current().clone();
-        for (n, v) in &declared {
-            assert_eq!(g.apply(n, v).unwrap(), None, "{n}");
+        for (name, v) in [
+            ("max_foot_step", 1e300),
+            ("uncertainty.k_c", 1e300),
+            ("diagnostics_period", 1e-6),
+            ("diagnostics_period", 1e-12),
+            ("tracking_timeout", 1e-300),
+            ("tracking_timeout", 1e20),
+            ("joint_limits.knee_flexion.upper", 1e300),
+            ("patient.femur_length", 1e300),
+            ("max_foot_speed", f64::INFINITY),
+            ("max_foot_rotation_step", f64::NAN),
+        ] {
+            let (r, a) = g.set(vec![p(name, d(v))]);
+            assert!(!r[0].successful && a.is_none(), "{name} = {v}");
+            assert!(
+                r[0].reason.starts_with(name) && r[0].reason.contains("outside"),
+                "{}",
+                r[0].reason
+            );
         }
-        assert_eq!(g.current(), &declared);
+        let (r, _) = g.set(vec![p(
+            "calibration.pelvis.hip_center",
+            ParameterValue::DoubleArray(vec![1e300, 0.0, 0.0]),
+        )]);
+        assert!(!r[0].successful);
+        assert_eq!(g.current(), &params::defaults());
+    }
+
+    #[test]
+    fn wrong_types_and_read_only_names_are_refused() {
+        let mut g = gate();
+        for v in [
+            ParameterValue::Integer(1),
+            ParameterValue::String("x".into()),
+            ParameterValue::Boolean(true),
+            ParameterValue::DoubleArray(vec![0.01]),
+            ParameterValue::NotSet,
+        ] {
+            let (r, _) = g.set(vec![p("max_foot_step", v)]);
+            assert!(
+                !r[0].successful && r[0].reason.contains("expected a double"),
+                "{}",
+                r[0].reason
+            );
+        }
+        let (r, _) = g.set(vec![p(
+            "topics.foot_target",
+            ParameterValue::String("/x".into()),
+        )]);
+        assert!(r[0].reason.contains("read-only"), "{}", r[0].reason);
+        let (r, _) = g.set(vec![p("use_sim_time", ParameterValue::Boolean(true))]);
+        assert!(!r[0].successful);
+    }
+
+    #[test]
+    fn a_joint_range_moved_past_its_old_bound_needs_one_request() {
+        let mut g = gate();
+        let lo = "joint_limits.knee_flexion.lower";
+        let (r, a) = g.set_atomically(vec![p(lo, d(-0.1))]);
+        assert!(r.successful);
+        let k = a.unwrap().settings.config.limits.get(Joint::KneeFlexion);
+        assert_eq!(k.lower, -0.1);
+        // Lower above 0 leaves the straight leg outside: refused with the joint named.
+        let (r, _) = g.set(vec![p(lo, d(0.1))]);
+        assert!(
+            r[0].reason.contains("joint_limits.knee_flexion"),
+            "{}",
+            r[0].reason
+        );
+    }
+
+    #[test]
+    fn descriptors_carry_the_range_description_and_read_only() {
+        let g = gate();
+        let d = g.describe(&["max_foot_step".into(), "topics.tf".into(), "nope".into()]);
+        assert_eq!(d[0].floating_point_range.len(), 1);
+        assert_eq!(d[0].floating_point_range[0].from_value, 0.0001);
+        assert_eq!(d[0].floating_point_range[0].to_value, 0.1);
+        assert!(d[0].description.contains('m') && !d[0].read_only);
+        assert!(d[1].read_only);
+        assert_eq!(d[2].r#type, code::NOT_SET);
+    }
+
+    #[test]
+    fn list_follows_rclcpp() {
+        let g = gate();
+        let all = g.list(&[], 0);
+        assert_eq!(all.names.len(), g.current().len());
+        let top = g.list(&[], 1);
+        assert!(top.names.iter().all(|n| !n.contains('.')));
+        assert!(top.names.contains(&"max_foot_step".to_owned()));
+        let pat = g.list(&["patient".into()], 0);
+        assert_eq!(pat.names.len(), 3);
+        assert_eq!(pat.prefixes, ["patient"]);
     }
 }

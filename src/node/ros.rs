@@ -4,27 +4,28 @@
 
 use std::cell::RefCell;
 use std::pin::pin;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
-    rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
-    WriteError,
+    rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Server,
+    ServiceMapping, ServiceTypeName, WriteError,
 };
 use serde::Serialize;
-use tokio::sync::mpsc;
 
 use super::args::RosArgs;
 use super::core::Core;
 use super::diagnostics::SendStats;
 use super::messages::{
     DiagnosticArray, JointState, LegJointAngles, ModelError, PoseStamped, RosMessage, StringMsg,
+    TFMessage,
 };
-use super::param_gate::ParamGate;
-use super::params::{self, Params, Settings};
+use super::param_gate::{to_ros, Applied, ParamGate};
+use super::throttle::Throttle;
 use crate::measure::Body;
+use crate::params::{self, NodeId, ParamError, Params, Settings};
 
 /// Depth of the command subscriptions and the foot-target publisher: a burst of 1,000
 /// commands is answered in full (the benchmark), at no cost when quiet.
@@ -40,7 +41,9 @@ pub enum NodeError {
     #[error(transparent)]
     Args(#[from] super::args::ArgsError),
     #[error(transparent)]
-    Params(#[from] params::ParamError),
+    Params(#[from] ParamError),
+    #[error("topics collide: {0}")]
+    Collision(String),
     #[error("cannot read parameter file {path}: {source}")]
     Io {
         path: String,
@@ -94,9 +97,75 @@ fn domain_id() -> Result<u16, NodeError> {
     }
 }
 
+/// Every endpoint's name, resolved in the node's namespace and remapped.
+#[derive(Debug, Clone)]
+struct Names {
+    angles: String,
+    states: String,
+    pelvis: String,
+    femur: String,
+    tibia: String,
+    foot_target: String,
+    model_error: String,
+    joint_states: String,
+    robot_description: String,
+    diagnostics: String,
+    tf: String,
+    tf_static: String,
+}
+
+impl Names {
+    /// Resolves and checks that no two endpoints share a name: an output on an input
+    /// would feed the node its own messages, and two outputs on one topic would mix
+    /// types or meanings.
+    fn new(args: &RosArgs, id: &NodeId, s: &Settings) -> Result<Self, NodeError> {
+        let t = &s.node.topics;
+        let c = &s.config.tracking;
+        let r = |n: &str| args.resolve(id, n);
+        let names = Names {
+            angles: r(&t.desired_joint_angles),
+            states: r(&t.desired_joint_states),
+            pelvis: r(&c.pelvis_topic),
+            femur: r(&c.femur_topic),
+            tibia: r(&c.tibia_topic),
+            foot_target: r(&t.foot_target),
+            model_error: r(&t.model_error),
+            joint_states: r(&t.joint_states),
+            robot_description: r(&t.robot_description),
+            diagnostics: r(&t.diagnostics),
+            tf: r(&t.tf),
+            tf_static: r(&t.tf_static),
+        };
+        let all = [
+            ("topics.desired_joint_angles", &names.angles),
+            ("topics.desired_joint_states", &names.states),
+            ("tracking.pelvis_topic", &names.pelvis),
+            ("tracking.femur_topic", &names.femur),
+            ("tracking.tibia_topic", &names.tibia),
+            ("topics.foot_target", &names.foot_target),
+            ("topics.model_error", &names.model_error),
+            ("topics.joint_states", &names.joint_states),
+            ("topics.robot_description", &names.robot_description),
+            ("topics.diagnostics", &names.diagnostics),
+            ("topics.tf", &names.tf),
+            ("topics.tf_static", &names.tf_static),
+        ];
+        for (i, (k1, n1)) in all.iter().enumerate() {
+            if let Some((k2, _)) = all[..i].iter().find(|(_, n2)| n2 == n1) {
+                return Err(NodeError::Collision(format!(
+                    "{k2} and {k1} both resolve to {n1}; every input and output needs its own topic"
+                )));
+            }
+            Name::parse(n1).map_err(|e| NodeError::Ros(format!("{k1} '{n1}': {e:?}")))?;
+        }
+        Ok(names)
+    }
+}
+
 /// Runs `leg_dh node ARGS...` until SIGINT or SIGTERM.
 pub fn run(args: &[String]) -> Result<(), NodeError> {
     let ros_args = RosArgs::parse(args)?;
+    let id = ros_args.node_id()?;
     let mut texts = Vec::new();
     for path in &ros_args.params_files {
         texts.push(
@@ -106,14 +175,15 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
             })?,
         );
     }
-    let settings = params::load(&texts, &ros_args.params)?;
+    let (params, settings) = params::load(&texts, &ros_args.params, &id)?;
+    let names = Names::new(&ros_args, &id, &settings)?;
     // One thread: the event loop and the spinner share it, so a message costs one wake-up
     // of this thread (from RustDDS's own) rather than a hand-off between runtime threads.
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .map_err(|e| NodeError::Ros(format!("tokio runtime: {e}")))?;
-    runtime.block_on(run_async(ros_args, settings))
+    runtime.block_on(run_async(id, names, params, settings))
 }
 
 struct Outputs {
@@ -122,6 +192,8 @@ struct Outputs {
     joint_states: Publisher<JointState>,
     robot_description: Publisher<StringMsg>,
     diagnostics: Publisher<DiagnosticArray>,
+    tf: Publisher<TFMessage>,
+    tf_static: Publisher<TFMessage>,
     /// Diagnostics cannot report their own failures; they are only logged.
     diagnostics_sends: RefCell<SendStats>,
 }
@@ -135,6 +207,14 @@ impl Outputs {
             "/diagnostics",
             r,
         );
+    }
+
+    fn static_tf(&self, tf: Option<TFMessage>) {
+        if let Some(tf) = tf {
+            if let Err(why) = send(&self.tf_static, tf) {
+                tracing::warn!("/tf_static not sent: {why}");
+            }
+        }
     }
 
     fn description(&self, urdf: String) {
@@ -187,70 +267,80 @@ fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(),
     }
 }
 
-fn parameter_options(
-    declared: &Params,
-    gate: Arc<Mutex<ParamGate>>,
-    tx: mpsc::UnboundedSender<Settings>,
-) -> NodeOptions {
-    let mut options = NodeOptions::new()
-        .enable_rosout(true)
-        .start_parameter_services(true);
-    for (name, value) in declared {
-        options = options.declare_parameter(name, value.clone());
-    }
-    let validate_gate = Arc::clone(&gate);
-    options
-        .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
-            validate_gate
-                .lock()
-                .map_err(|_| "parameter state unavailable".to_owned())?
-                .validate(name, value)
-        }))
-        .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
-            let settings = gate
-                .lock()
-                .map_err(|_| "parameter state unavailable".to_owned())?
-                .apply(name, value)?;
-            match settings {
-                None => Ok(()),
-                Some(settings) => {
-                    tracing::info!("parameter {name} set to {value:?}");
-                    tx.send(settings)
-                        .map_err(|_| "the node is shutting down".to_owned())
-                }
-            }
-        }))
+/// The six rcl_interfaces parameter services, served by the node itself (see
+/// [`ParamGate`]).
+struct ParamServers {
+    get: Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
+    types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
+    set: Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+    atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    list: Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
+    describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
 }
 
-async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeError> {
+impl ParamServers {
+    fn new(node: &mut Node) -> Result<Self, NodeError> {
+        let fq = node.fully_qualified_name();
+        // Reliable, keep-last 10: a client's burst of requests is answered in full.
+        let q = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        macro_rules! server {
+            ($name:expr, $ty:expr) => {
+                node.create_server(
+                    ServiceMapping::Enhanced,
+                    &Name::new(&fq, $name).map_err(ros("service name"))?,
+                    &ServiceTypeName::new("rcl_interfaces", $ty),
+                    q.clone(),
+                    q.clone(),
+                )
+                .map_err(ros("parameter service"))?
+            };
+        }
+        Ok(Self {
+            get: server!("get_parameters", "GetParameters"),
+            types: server!("get_parameter_types", "GetParameterTypes"),
+            set: server!("set_parameters", "SetParameters"),
+            atomic: server!("set_parameters_atomically", "SetParametersAtomically"),
+            list: server!("list_parameters", "ListParameters"),
+            describe: server!("describe_parameters", "DescribeParameters"),
+        })
+    }
+}
+
+fn logged_response(what: &str, r: Result<(), ros2_client::WriteError<()>>) {
+    if let Err(e) = r {
+        tracing::warn!("{what} response not sent: {e:?}");
+    }
+}
+
+async fn run_async(
+    id: NodeId,
+    names: Names,
+    params: Params,
+    settings: Settings,
+) -> Result<(), NodeError> {
     let domain = domain_id()?;
     let context =
         Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
             .map_err(ros("creating the DDS participant"))?;
-    let declared = params::declared(&settings)?;
-    let gate = Arc::new(Mutex::new(ParamGate::new(declared.clone())));
-    let (tx, mut rx) = mpsc::unbounded_channel::<Settings>();
-    let node_name = NodeName::new(
-        ros_args.namespace.as_deref().unwrap_or("/"),
-        ros_args
-            .node_name
-            .as_deref()
-            .unwrap_or(crate::config::NODE_NAME),
-    )
-    .map_err(ros("node name"))?;
+    let node_name = NodeName::new(&id.namespace, &id.name).map_err(ros("node name"))?;
+    // ros2-client keeps a copy of the values only to announce changes on
+    // /parameter_events; its own parameter services are off (this node serves them).
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(false);
+    for (name, value) in params.iter().filter(|(n, _)| *n != "use_sim_time") {
+        options = options.declare_parameter(name, to_ros(value));
+    }
     let mut node: Node = context
-        .new_node(node_name, parameter_options(&declared, gate, tx))
+        .new_node(node_name, options)
         .map_err(ros("creating the node"))?;
+    let mut gate = ParamGate::new(params);
 
-    let mut core = Core::new(settings)?;
-    let s = core.settings().clone();
-    let t = &s.node.topics;
-    let topic_name = |n: &str| ros_args.remap(n);
-
+    let mut core = Core::new(settings, &id.name)?;
+    let n = &names;
     macro_rules! topic {
         ($ty:ty, $name:expr, $qos:expr) => {{
-            let n = topic_name($name);
-            let name = Name::parse(&n).map_err(ros("topic name"))?;
+            let name = Name::parse($name).map_err(ros("topic name"))?;
             node.create_topic(&name, type_name::<$ty>(), &$qos)
                 .map_err(ros("creating a topic"))?
         }};
@@ -266,16 +356,18 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     let output_qos = qos(true, false, OUTPUT_DEPTH, WhenFull::Fail);
     let latched_qos = qos(true, true, 1, WhenFull::DEFAULT);
 
-    let angles_topic = topic!(LegJointAngles, &t.desired_joint_angles, command_qos);
-    let states_topic = topic!(JointState, &t.desired_joint_states, command_qos);
-    let pelvis_topic = topic!(PoseStamped, &s.config.tracking.pelvis_topic, tracking_qos);
-    let femur_topic = topic!(PoseStamped, &s.config.tracking.femur_topic, tracking_qos);
-    let tibia_topic = topic!(PoseStamped, &s.config.tracking.tibia_topic, tracking_qos);
-    let target_topic = topic!(PoseStamped, &t.foot_target, command_qos);
-    let error_topic = topic!(ModelError, &t.model_error, measure_qos);
-    let joints_topic = topic!(JointState, &t.joint_states, measure_qos);
-    let urdf_topic = topic!(StringMsg, &t.robot_description, latched_qos);
-    let diag_topic = topic!(DiagnosticArray, &t.diagnostics, output_qos);
+    let angles_topic = topic!(LegJointAngles, &n.angles, command_qos);
+    let states_topic = topic!(JointState, &n.states, command_qos);
+    let pelvis_topic = topic!(PoseStamped, &n.pelvis, tracking_qos);
+    let femur_topic = topic!(PoseStamped, &n.femur, tracking_qos);
+    let tibia_topic = topic!(PoseStamped, &n.tibia, tracking_qos);
+    let target_topic = topic!(PoseStamped, &n.foot_target, command_qos);
+    let error_topic = topic!(ModelError, &n.model_error, measure_qos);
+    let joints_topic = topic!(JointState, &n.joint_states, measure_qos);
+    let urdf_topic = topic!(StringMsg, &n.robot_description, latched_qos);
+    let diag_topic = topic!(DiagnosticArray, &n.diagnostics, output_qos);
+    let tf_topic = topic!(TFMessage, &n.tf, measure_qos);
+    let tf_static_topic = topic!(TFMessage, &n.tf_static, latched_qos);
 
     let angles_sub = node
         .create_subscription::<LegJointAngles>(&angles_topic, Some(command_qos.clone()))
@@ -308,21 +400,30 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         diagnostics: node
             .create_publisher(&diag_topic, Some(output_qos.clone()))
             .map_err(ros("publisher"))?,
+        tf: node
+            .create_publisher(&tf_topic, Some(measure_qos.clone()))
+            .map_err(ros("publisher"))?,
+        tf_static: node
+            .create_publisher(&tf_static_topic, Some(latched_qos.clone()))
+            .map_err(ros("publisher"))?,
         diagnostics_sends: RefCell::default(),
     };
+    let servers = ParamServers::new(&mut node)?;
 
     let spinner = node.spinner().map_err(ros("spinner"))?;
     let spin = tokio::spawn(spinner.spin());
 
     out.description(core.urdf()?);
+    out.static_tf(core.static_tf());
     out.diagnostics(core.diagnostics(Instant::now()));
     tracing::info!(
-        "leg_dh node up (domain {domain}): {} -> {}, tracking {} {} {}",
-        topic_name(&t.desired_joint_angles),
-        topic_name(&t.foot_target),
-        topic_name(&s.config.tracking.pelvis_topic),
-        topic_name(&s.config.tracking.femur_topic),
-        topic_name(&s.config.tracking.tibia_topic)
+        "leg_dh node {} up (domain {domain}): {} -> {}, tracking {} {} {}",
+        id.fully_qualified(),
+        n.angles,
+        n.foot_target,
+        n.pelvis,
+        n.femur,
+        n.tibia
     );
     rosout!(node, ros2_client::ros2::LogLevel::Info, "leg_dh node up");
 
@@ -342,28 +443,45 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         let mut pelvis = pin!(pelvis_sub.async_stream());
         let mut femur = pin!(femur_sub.async_stream());
         let mut tibia = pin!(tibia_sub.async_stream());
+        let mut get_req = pin!(servers.get.receive_request_stream());
+        let mut types_req = pin!(servers.types.receive_request_stream());
+        let mut set_req = pin!(servers.set.receive_request_stream());
+        let mut atomic_req = pin!(servers.atomic.receive_request_stream());
+        let mut list_req = pin!(servers.list.receive_request_stream());
+        let mut describe_req = pin!(servers.describe.receive_request_stream());
         // Staleness is checked after every pose and, without poses, when the core says a
         // body will go stale (no polling: a running tracker costs no timer wake-ups).
         let far = || tokio::time::Instant::now() + Duration::from_secs(3600);
         let mut staleness = pin!(tokio::time::sleep_until(far()));
+        // The schema bounds the period to [0.01, 60] s.
         let period = |s: &Settings| Duration::from_secs_f64(s.node.diagnostics_period);
         let mut diag_timer = tokio::time::interval(period(core.settings()));
+        // Rejections: one log and /rosout line per reason and second, one immediate
+        // /diagnostics per reason and period (the periodic one carries the rest).
+        let mut log_throttle = Throttle::new(Duration::from_secs(1));
+        let mut diag_throttle = Throttle::new(period(core.settings()));
 
-        let reject = |node: &Node,
-                      out: &Outputs,
-                      core: &Core,
-                      source: &str,
-                      e: &super::commands::Rejection| {
-            tracing::warn!("{source} rejected: {e}");
-            rosout!(
-                *node,
-                ros2_client::ros2::LogLevel::Warn,
-                "{} rejected: {}",
-                source,
-                e
-            );
-            out.diagnostics(core.diagnostics(Instant::now()));
-        };
+        let mut reject =
+            |node: &Node, source: &str, e: &super::commands::Rejection| -> &'static str {
+                let now = Instant::now();
+                if let Some(held) = log_throttle.report(e.field(), now) {
+                    let more = if held > 0 {
+                        format!(" ({held} more like it suppressed in the last second)")
+                    } else {
+                        String::new()
+                    };
+                    tracing::warn!("{source} rejected: {e}{more}");
+                    rosout!(
+                        *node,
+                        ros2_client::ros2::LogLevel::Warn,
+                        "{} rejected: {}{}",
+                        source,
+                        e,
+                        more
+                    );
+                }
+                e.field()
+            };
         let on_target = |node: &Node, out: &Outputs, core: &mut Core, target: PoseStamped| {
             let r = send(&out.foot_target, target);
             core.target_sent(r.is_ok());
@@ -374,7 +492,11 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
         let on_pose =
             |node: &Node, core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
                 let mut changed = false;
-                for (error, joints) in core.on_pose(body, &msg, Instant::now()) {
+                for (error, joints, tf) in core.on_pose(body, &msg, Instant::now()) {
+                    if let Some(tf) = tf {
+                        let r = send(&out.tf, tf);
+                        changed |= logged(Some(node), &mut core.outputs.tf, "tf", r);
+                    }
                     let r = send(&out.model_error, error);
                     changed |= logged(Some(node), &mut core.outputs.model_error, "model_error", r);
                     let r = send(&out.joint_states, joints);
@@ -410,22 +532,51 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 None => far(),
             }
         };
+        // An accepted parameter request: announced on /parameter_events, applied to the
+        // core, and the outputs that depend on the model refreshed.
+        let apply = |node: &Node, core: &mut Core, out: &Outputs, applied: Applied| {
+            for (name, value) in &applied.changed {
+                tracing::info!("parameter {name} set to {value}");
+                if let Err(e) = node.set_parameter(name, to_ros(value)) {
+                    tracing::warn!("parameter event for {name} not published: {e}");
+                }
+            }
+            match core.reconfigure(applied.settings).and_then(|_| core.urdf()) {
+                Ok(urdf) => {
+                    out.description(urdf);
+                    out.static_tf(core.static_tf());
+                }
+                // Cannot happen: the gate built the same settings.
+                Err(e) => tracing::error!("parameter change not applied: {e}"),
+            }
+        };
 
         loop {
+            let mut applied = None;
             tokio::select! {
                 _ = sigint.recv() => { tracing::info!("SIGINT: shutting down"); break; }
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
                         Ok(target) => on_target(&node, &out, &mut core, target),
-                        Err(e) => reject(&node, &out, &core, "desired_joint_angles", &e),
+                        Err(e) => {
+                            let field = reject(&node, "desired_joint_angles", &e);
+                            if diag_throttle.report(field, Instant::now()).is_some() {
+                                out.diagnostics(core.diagnostics(Instant::now()));
+                            }
+                        }
                     },
                     Err(e) => tracing::warn!("desired_joint_angles: unreadable message: {e:?}"),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
                         Ok(target) => on_target(&node, &out, &mut core, target),
-                        Err(e) => reject(&node, &out, &core, "desired_joint_states", &e),
+                        Err(e) => {
+                            let field = reject(&node, "desired_joint_states", &e);
+                            if diag_throttle.report(field, Instant::now()).is_some() {
+                                out.diagnostics(core.diagnostics(Instant::now()));
+                            }
+                        }
                     },
                     Err(e) => tracing::warn!("desired_joint_states: unreadable message: {e:?}"),
                 },
@@ -443,27 +594,56 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
                 },
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
-                Some(settings) = rx.recv() => {
-                    let new_period = period(&settings);
-                    let old_period = period(core.settings());
-                    match core.reconfigure(settings).and_then(|_| core.urdf()) {
-                        Ok(urdf) => {
-                            out.description(urdf);
-                            if new_period != old_period {
-                                diag_timer = tokio::time::interval(new_period);
-                            }
-                            // tracking_timeout may have changed.
-                            staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
-                        }
-                        // Cannot happen: the parameter services validated the same settings.
-                        Err(e) => tracing::error!("parameter change not applied: {e}"),
-                    }
+                Some(r) = get_req.next() => if let Ok((id, req)) = r {
+                    let values = gate.get(&req.names);
+                    logged_response("get_parameters", servers.get.async_send_response(id, rcl::GetParametersResponse { values }).await);
                 },
+                Some(r) = types_req.next() => if let Ok((id, req)) = r {
+                    let values = gate.types(&req.names);
+                    logged_response("get_parameter_types", servers.types.async_send_response(id, rcl::GetParameterTypesResponse { values }).await);
+                },
+                Some(r) = list_req.next() => if let Ok((id, req)) = r {
+                    let result = gate.list(&req.prefixes, req.depth);
+                    logged_response("list_parameters", servers.list.async_send_response(id, rcl::ListParametersResponse { result }).await);
+                },
+                Some(r) = describe_req.next() => if let Ok((id, req)) = r {
+                    let values = gate.describe(&req.names);
+                    logged_response("describe_parameters", servers.describe.async_send_response(id, rcl::DescribeParametersResponse { values }).await);
+                },
+                Some(r) = set_req.next() => if let Ok((id, req)) = r {
+                    let (results, a) = gate.set(req.parameter);
+                    for r in results.iter().filter(|r| !r.successful) {
+                        tracing::warn!("parameter set refused: {}", r.reason);
+                    }
+                    applied = a;
+                    logged_response("set_parameters", servers.set.async_send_response(id, rcl::SetParametersResponse { results }).await);
+                },
+                Some(r) = atomic_req.next() => if let Ok((id, req)) = r {
+                    let (result, a) = gate.set_atomically(req.parameter);
+                    if !result.successful {
+                        tracing::warn!("parameter set refused: {}", result.reason);
+                    }
+                    applied = a;
+                    logged_response("set_parameters_atomically", servers.atomic.async_send_response(id, rcl::SetParametersAtomicallyResponse { result }).await);
+                },
+            }
+            if let Some(a) = applied {
+                let old_period = period(core.settings());
+                apply(&node, &mut core, &out, a);
+                let new_period = period(core.settings());
+                if new_period != old_period {
+                    diag_timer = tokio::time::interval(new_period);
+                    diag_throttle.set_period(new_period);
+                }
+                // tracking_timeout may have changed.
+                staleness
+                    .as_mut()
+                    .reset(check_staleness(&node, &out, &mut core));
             }
         }
     }
 
-    // Stop the spinner first (it serves discovery and parameters), then the endpoints.
+    // Stop the spinner first (it serves discovery), then the endpoints.
     node.stop_spinner();
     match tokio::time::timeout(Duration::from_secs(2), spin).await {
         Ok(Ok(Ok(()))) => {}
@@ -475,6 +655,7 @@ async fn run_async(ros_args: RosArgs, settings: Settings) -> Result<(), NodeErro
     let participant = context.domain_participant();
     let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
     drop(participant);
+    drop(servers);
     drop(out);
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
     drop(node);

@@ -28,6 +28,8 @@ pub struct Sample {
     pub stamp_ns: i64,
     /// The pelvis pose's frame (the tracking frame).
     pub frame_id: String,
+    /// The sample's pelvis body pose (for the tracking frame -> W transform).
+    pub pelvis: RigidPose,
     pub measurement: Measurement,
 }
 
@@ -218,16 +220,17 @@ impl TrackingState {
             let result = get(Body::Pelvis, pelvis).and_then(|pp| {
                 let f = get(Body::Femur, femur)?;
                 let t = get(Body::Tibia, tibia)?;
-                measurer.measure(&pp, &f, &t)
+                measurer.measure(&pp, &f, &t).map(|m| (pp, m))
             });
             match result {
-                Ok(m) => {
+                Ok((pelvis_pose, m)) => {
                     self.counts.measured += 1;
                     self.last_invalid = false;
                     self.measured_foot_w = Some((m.foot_measured_w, now));
                     out.push(Sample {
                         stamp_ns: p.stamp_ns,
                         frame_id: pelvis.frame_id.clone(),
+                        pelvis: pelvis_pose,
                         measurement: m,
                     });
                 }
@@ -266,7 +269,7 @@ mod tests {
 
     #[test]
     fn a_paired_sample_is_measured_and_staleness_follows_arrivals() {
-        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let m = LegConfig::builtin().measurer().unwrap();
         let mut s = TrackingState::new(0.002, 0.05);
         let t0 = Instant::now();
         assert!(s.is_stale(t0));
@@ -290,7 +293,7 @@ mod tests {
 
     #[test]
     fn the_next_check_is_when_the_oldest_body_goes_stale() {
-        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let m = LegConfig::builtin().measurer().unwrap();
         let mut s = TrackingState::new(0.002, 0.05);
         let t0 = Instant::now();
         // Never seen: stale, nothing queued, nothing to wait for.
@@ -316,7 +319,7 @@ mod tests {
 
     #[test]
     fn invalid_poses_are_counted_not_measured() {
-        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let m = LegConfig::builtin().measurer().unwrap();
         let mut s = TrackingState::new(0.002, 0.05);
         let t0 = Instant::now();
         let mut out = Vec::new();
@@ -333,7 +336,7 @@ mod tests {
 
     #[test]
     fn a_partner_that_arrived_too_long_ago_gives_no_sample() {
-        let m = Measurer::new(&LegConfig::builtin()).unwrap();
+        let m = LegConfig::builtin().measurer().unwrap();
         let mut s = TrackingState::new(0.002, 0.05);
         let t0 = Instant::now();
         let late = t0 + Duration::from_millis(100);

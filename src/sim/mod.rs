@@ -26,7 +26,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bag::{BagError, BagWriter, Header, JointState, PointStamped, PoseStamped};
-use crate::config::{Calibration, LegConfig};
+use crate::config::LegConfig;
+use crate::measure::Calibration;
 use crate::msgs::Point;
 use geometry::{leg_pose, LegPose, JOINT_NAMES};
 use motion::Motion;
@@ -308,11 +309,12 @@ impl Session {
     /// header stamp per sample, log time = stamp.
     pub fn write_bag(&self, path: &Path) -> Result<(), SimError> {
         let mut w = BagWriter::create(path)?;
-        let tracking = &self.config.tracking;
+        // Recorded as a node in the root namespace names them.
+        let tracking = self.config.tracking.bag_topics();
         let bodies = [
-            w.add_topic::<PoseStamped>(&tracking.pelvis_topic)?,
-            w.add_topic::<PoseStamped>(&tracking.femur_topic)?,
-            w.add_topic::<PoseStamped>(&tracking.tibia_topic)?,
+            w.add_topic::<PoseStamped>(&tracking.pelvis)?,
+            w.add_topic::<PoseStamped>(&tracking.femur)?,
+            w.add_topic::<PoseStamped>(&tracking.tibia)?,
         ];
         let joints = w.add_topic::<JointState>(JOINT_STATES_TOPIC)?;
         let points = [

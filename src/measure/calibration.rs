@@ -1,0 +1,19 @@
+//! What the measurement needs to know of the patient besides the leg: the CT
+//! calibration of the rigid bodies.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// CT calibration of the three rigid bodies; every point in its own body's frame (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    pub hip_center: Vector3<f64>,
+    /// W's axes expressed in the pelvis body's frame.
+    pub model_frame_orientation: UnitQuaternion<f64>,
+    pub condyle_center: Vector3<f64>,
+    /// Femoral medio-lateral axis, pointing lateral (unit).
+    pub femur_ml_axis: Vector3<f64>,
+    pub tibia_top: Vector3<f64>,
+    pub ankle_center: Vector3<f64>,
+    /// Tibial medio-lateral axis, pointing lateral (unit).
+    pub tibia_ml_axis: Vector3<f64>,
+}

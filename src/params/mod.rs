@@ -1,0 +1,18 @@
+//! Parameters, without ROS: the one [`schema`] table (name, type, unit, default, range,
+//! description, owning layer), typed [`Value`]s, params files and `-p` overrides read by
+//! that table, whole-request sets, and dumps. The CLI's `--config`, the node's
+//! declarations and its parameter services all go through here.
+
+mod dump;
+mod file;
+pub mod schema;
+mod settings;
+mod value;
+
+pub use dump::{constraint, markdown_table, params_file, DEFAULTS_HEADER};
+pub use file::{file_entries, load, typed, NodeId, NODE_NAME};
+pub use schema::{lookup, schema, Kind, Layer, Spec, Text};
+pub use settings::{
+    defaults, judge_request, MotionLimits, NodeParams, ParamError, Params, Settings, Topics,
+};
+pub use value::{Type, Value};

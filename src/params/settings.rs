@@ -1,0 +1,211 @@
+//! Everything the program runs with, as typed Rust, and the flat parameter map it is
+//! built from. [`Settings::from_params`] is the one place a map becomes settings: each
+//! value is checked by its [`Spec`](super::Spec) alone, then the whole is checked
+//! together (limits around the straight leg, knots, a buildable model).
+
+use std::collections::BTreeMap;
+
+use super::schema::{lookup, procedure_spec, schema, DEFAULT_PROCEDURES, PROCEDURES};
+use super::value::Value;
+use crate::config::LegConfig;
+use crate::model::{Joint, Procedure, JOINT_COUNT};
+
+/// The flat parameter map: dotted names → values, as the parameter services see it.
+pub type Params = BTreeMap<String, Value>;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("{key}: {reason}")]
+    Invalid { key: String, reason: String },
+    #[error("malformed parameter file: {0}")]
+    Malformed(String),
+}
+
+impl ParamError {
+    pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        ParamError::Invalid {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The offending parameter, when the error is about one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ParamError::Invalid { key, .. } => Some(key),
+            ParamError::Malformed(_) => None,
+        }
+    }
+}
+
+/// Topic names of the node's own endpoints (tracking topics live in `tracking.*`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Topics {
+    pub desired_joint_angles: String,
+    pub desired_joint_states: String,
+    pub foot_target: String,
+    pub model_error: String,
+    pub joint_states: String,
+    pub robot_description: String,
+    pub diagnostics: String,
+    pub tf: String,
+    pub tf_static: String,
+}
+
+/// The limits between consecutive published foot targets, in the published frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotionLimits {
+    /// m
+    pub max_foot_step: f64,
+    /// rad
+    pub max_foot_rotation_step: f64,
+    /// m/s over arrival time
+    pub max_foot_speed: f64,
+    /// rad/s over arrival time
+    pub max_foot_angular_speed: f64,
+}
+
+/// The node-only parameters.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NodeParams {
+    pub topics: Topics,
+    pub foot_target_frame: String,
+    pub frame_prefix: String,
+    pub publish_tf: bool,
+    pub limits: MotionLimits,
+    /// s: a body whose last pose arrived longer ago than this is stale.
+    pub tracking_timeout: f64,
+    /// Replace the commanded knee_sliding by the coupled s(knee_flexion).
+    pub apply_coupling_to_commands: bool,
+    /// s between periodic /diagnostics messages.
+    pub diagnostics_period: f64,
+}
+
+/// Everything the node runs with, validated together.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    pub config: LegConfig,
+    pub node: NodeParams,
+}
+
+/// The default parameter map: every entry of the schema and the default procedures.
+pub fn defaults() -> Params {
+    let mut p: Params = schema()
+        .iter()
+        .map(|(s, v)| (s.name.clone(), v.clone()))
+        .collect();
+    for (name, joints, _) in DEFAULT_PROCEDURES {
+        p.insert(
+            format!("{PROCEDURES}.{name}"),
+            Value::Strings(joints.iter().map(|j| j.name().to_owned()).collect()),
+        );
+    }
+    p
+}
+
+impl Settings {
+    /// The built-in default patient and node.
+    pub fn defaults() -> Self {
+        // The defaults are a complete, valid map (tested), so this cannot fail.
+        Self::from_params(&defaults()).unwrap_or_else(|e| panic!("default parameters: {e}"))
+    }
+
+    /// Settings from a complete map (see [`defaults`]); every value is checked alone, then
+    /// the whole together. The error names the parameter and the reason.
+    pub fn from_params(params: &Params) -> Result<Self, ParamError> {
+        let mut s = Settings {
+            config: LegConfig::blank(),
+            node: NodeParams::default(),
+        };
+        for (name, value) in params {
+            let spec = lookup(name)
+                .ok_or_else(|| ParamError::invalid(name.as_str(), "no such parameter"))?;
+            spec.check(value)
+                .map_err(|r| ParamError::invalid(name.as_str(), r))?;
+            if let Some(p) = name
+                .strip_prefix(PROCEDURES)
+                .and_then(|r| r.strip_prefix('.'))
+            {
+                let Value::Strings(joints) = value else {
+                    continue;
+                };
+                let mut free = [false; JOINT_COUNT];
+                for j in joints.iter().filter_map(|j| Joint::from_name(j)) {
+                    free[j.index()] = true;
+                }
+                s.config.procedures.insert(
+                    p.to_owned(),
+                    Procedure {
+                        name: p.to_owned(),
+                        free,
+                    },
+                );
+                continue;
+            }
+            spec.put(&mut s, value.clone())
+                .map_err(|r| ParamError::invalid(name.as_str(), r))?;
+        }
+        for (spec, _) in schema() {
+            if !params.contains_key(&spec.name) {
+                return Err(ParamError::invalid(spec.name.as_str(), "missing"));
+            }
+        }
+        s.config.validate()?;
+        Ok(s)
+    }
+
+    /// The complete parameter map of these settings.
+    pub fn to_params(&self) -> Params {
+        let mut p: Params = schema()
+            .iter()
+            .map(|(spec, _)| (spec.name.clone(), spec.get(self)))
+            .collect();
+        for (name, proc) in &self.config.procedures {
+            p.insert(
+                procedure_spec(name).name,
+                Value::Strings(
+                    Joint::ALL
+                        .iter()
+                        .filter(|j| proc.is_free(**j))
+                        .map(|j| j.name().to_owned())
+                        .collect(),
+                ),
+            );
+        }
+        p
+    }
+}
+
+/// A run-time request, judged whole: every name known, named once, writable, of its type
+/// and in its range, and the resulting map valid together. `Ok` gives the new map and
+/// settings; `Err` the first reason, and nothing changes.
+pub fn judge_request(
+    current: &Params,
+    request: &[(String, Value)],
+) -> Result<(Params, Settings), ParamError> {
+    let mut next = current.clone();
+    for (i, (name, value)) in request.iter().enumerate() {
+        if request[..i].iter().any(|(n, _)| n == name) {
+            return Err(ParamError::invalid(
+                name.as_str(),
+                "named twice in one request (refused whole)",
+            ));
+        }
+        let Some(old) = current.get(name) else {
+            return Err(ParamError::invalid(name.as_str(), "no such parameter"));
+        };
+        let spec =
+            lookup(name).ok_or_else(|| ParamError::invalid(name.as_str(), "no such parameter"))?;
+        spec.check(value)
+            .map_err(|r| ParamError::invalid(name.as_str(), r))?;
+        if spec.read_only && old != value {
+            return Err(ParamError::invalid(
+                name.as_str(),
+                "is read-only: it is read at start-up only (--params-file, -p or -r); restart the node to change it",
+            ));
+        }
+        next.insert(name.clone(), value.clone());
+    }
+    let settings = Settings::from_params(&next)?;
+    Ok((next, settings))
+}
