@@ -52,12 +52,18 @@ pub fn bound(inputs: &UncertaintyInputs, l_f: f64, l_t: f64) -> UncertaintyBound
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::LegConfig;
 
     #[test]
-    fn default_inputs_reproduce_the_papers_figures() {
-        let c = LegConfig::builtin();
-        let b = bound(&c.uncertainty, c.femur_length, c.tibia_length);
+    fn the_papers_inputs_reproduce_the_papers_figures() {
+        // The paper's inputs: φ = 0.2°, k_c = 0.3 mm, k_xz = 0.56 mm, k_ts,max = 21 mm,
+        // L4 = 453 mm, L10 = 372 mm.
+        let inputs = UncertaintyInputs {
+            phi: 0.2f64.to_radians(),
+            k_c: 0.0003,
+            k_xz: 0.00056,
+            k_ts_max: 0.021,
+        };
+        let b = bound(&inputs, 0.453, 0.372);
         // The paper prints mm to two decimals.
         assert!((b.tau1 * 1e3 - 1.59).abs() < 0.005, "tau1 {}", b.tau1 * 1e3);
         assert!(
