@@ -180,3 +180,51 @@ proptest! {
         }
     }
 }
+
+fn knee_command(theta: f64) -> leg_dh::msgs::LegJointAngles {
+    let mut a = leg_dh::model::Anatomical::STRAIGHT;
+    a.set(leg_dh::model::Joint::KneeFlexion, theta);
+    leg_dh::msgs::LegJointAngles::from_anatomical(Default::default(), &a, String::new())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// For every numeric parameter and the values that break naive code, a set is refused
+    /// or in range, and afterwards the node's core still answers a valid command with the
+    /// target a hand formula gives: knee flexion θ puts the foot at
+    /// (−L10·sin θ, 0, −(L4 + L10·cos θ)) in the URDF root.
+    #[test]
+    fn after_any_set_a_valid_command_gets_the_hand_derived_target(
+        i in 0usize..1000,
+        v in prop_oneof![
+            Just(Value::Double(0.0)), Just(Value::Double(-1.0)), Just(Value::Double(1e-300)),
+            Just(Value::Double(1e300)), Just(Value::Double(f64::NAN)),
+            Just(Value::Double(f64::INFINITY)), Just(Value::String("x".into())),
+            Just(Value::Bool(true)), Just(Value::Doubles(vec![0.01, 0.02])),
+        ],
+    ) {
+        let numeric: Vec<_> = schema().iter().filter(|(s, _)| matches!(s.kind, params::Kind::Double { .. })).collect();
+        let (spec, _) = numeric[i % numeric.len()];
+        let current = params::defaults();
+        let settings = match judge_request(&current, &[(spec.name.clone(), v.clone())]) {
+            Ok((_, s)) => s,
+            Err(_) => params::Settings::defaults(),
+        };
+        let (l4, l10) = (settings.config.femur_length, settings.config.tibia_length);
+        let mut core = leg_dh::node::core::Core::new(settings.clone(), "leg_dh").unwrap();
+        let theta = 0.01;
+        let knee = settings.config.limits.get(leg_dh::model::Joint::KneeFlexion);
+        let t = core.on_angles(&knee_command(theta), std::time::Instant::now());
+        if knee.contains(theta) && 2.0 * l10 * (theta / 2.0).sin() <= settings.node.limits.max_foot_step
+            && theta <= settings.node.limits.max_foot_rotation_step {
+            let t = t.unwrap();
+            let p = t.pose.position;
+            prop_assert!((p.x + l10 * theta.sin()).abs() < 1e-12, "{:?}", p);
+            prop_assert!(p.y.abs() < 1e-12);
+            prop_assert!((p.z + l4 + l10 * theta.cos()).abs() < 1e-12, "{:?}", p);
+        } else {
+            prop_assert!(t.is_err());
+        }
+    }
+}
