@@ -3,8 +3,12 @@
 
 Counts the foot targets that come back (all must), and messages per second from the first
 publish to the last answer, for leg_dh node and for the rclpy echo (its reader depth 1,000;
-the node's command reader is whatever the node declares). The trajectory moves the foot
-well under 1 mm per message, so the step limit refuses none.
+the node's command reader is whatever the node declares). Every command of a burst is the
+same pose (distinct stamps): the node judges speed over arrival time, and a burst arrives
+at ~30,000 msg/s, so any motion along it would read as fast (with the node keeping its
+last 64 targets, the speed reference of a burst is < 1 ms old). The node's work per
+command (checks, FK, publish) does not depend on the values. The leg is brought to that
+pose 0.5 s before the first burst.
 
     launch_scripts/netns.sh -- bash -c '. launch_scripts/env.sh && python3 tests/bench/bench_burst.py'
 """
@@ -17,10 +21,17 @@ import benchlib as bl
 lh = bl.lh
 
 
+POSE = {"knee_flexion": 0.012, "hip_flexion": 0.003}  # 5 mm from the straight leg
+
+
+def burst_values(k, n):
+    """Command k of n: the one pose (no motion at any arrival rate)."""
+    return dict(POSE)
+
+
 def burst(h, pub, col, n, stamp_base, settle):
     start = len(col)
-    msgs = [h.angles_msg({"knee_flexion": 0.3 * k / n, "hip_flexion": 0.05 * k / n},
-                         stamp=(stamp_base + k) * 1_000_000_000) for k in range(n)]
+    msgs = [h.angles_msg(burst_values(k, n), stamp=(stamp_base + k) * 1_000_000_000) for k in range(n)]
     t0 = time.perf_counter_ns()
     w0 = time.time_ns()
     for m in msgs:
@@ -69,15 +80,14 @@ def main():
             raise TimeoutError("not matched")
         time.sleep(0.3)
         out = {"count": args.count, "impl": {"leg_dh": [], "rclpy_echo": []}}
+        # To the bursts' pose in one step (5 mm, under max_foot_step), 0.5 s before the first.
+        first = h.angles_msg(POSE, stamp=900_000 * 1_000_000_000)
+        pub.publish(first)
+        if not col.wait_for(lambda m: lh.stamp_ns(m.header.stamp) == lh.stamp_ns(first.header.stamp), 3.0):
+            raise RuntimeError("the node refused the bursts' pose")
+        time.sleep(0.5)
         for r in range(args.repeat):
-            # Each burst walks 0 -> 0.3 rad from the straight leg; go back in small steps first.
             for name, p, c, base in (("leg_dh", pub, col, 1000), ("rclpy_echo", echo_pub, echo_col, 500_000)):
-                if r and name == "leg_dh":
-                    for k in range(60, -1, -1):
-                        p.publish(h.angles_msg({"knee_flexion": 0.3 * k / 60, "hip_flexion": 0.05 * k / 60},
-                                               stamp=(900_000 + r * 100 + k) * 1_000_000_000))
-                        time.sleep(0.002)
-                    time.sleep(0.5)
                 res = burst(h, p, c, args.count, base + r * 10_000, settle=10.0)
                 out["impl"][name].append(res)
                 print(f"burst {r + 1} {name:>10}: {res['answered']}/{res['sent']} answered,"

@@ -3,10 +3,11 @@
 
 Both run at once (the node on /leg/..., the numpy echo on /echo/...); rounds alternate
 node, echo, node, echo, ... each sending messages/rounds commands at 120 Hz along a smooth
-trajectory (within the node's step limit). Latency = receive time in the harness's callback
-minus the time just before publish (one process, perf_counter), matched by the stamp; the
-same split at the DDS layer from the answers' received/source timestamps (see MEASURES).
-Loss = commands without an answer 1 s after the round. The issue's full run is 25,776
+trajectory (benchlib.trajectory: within the node's step, rotation and speed limits).
+Latency = receive time in the harness's callback minus the time just before publish (one
+process, perf_counter), matched by the stamp; the same split at the DDS layer from the
+answers' received/source timestamps (see MEASURES).
+Loss = commands without an answer 1 s after the round. The full run is 25,776
 messages per implementation (3.58 min at 120 Hz each):
 
     launch_scripts/netns.sh -- bash -c '. launch_scripts/env.sh && python3 tests/bench/bench_latency.py --messages 25776'
@@ -118,9 +119,9 @@ def main():
         print()
         bl.table(rows, ["impl", "measured at", "sent", "lost", "median ms", "p99 ms", "max ms",
                         "round medians", "round p99s"])
-        print(f"median ratio leg_dh / rclpy echo (callback): {ratio:.3f} (issue: <= 0.75); leg_dh p99 "
+        print(f"median ratio leg_dh / rclpy echo (callback): {ratio:.3f} (target: <= 0.75); leg_dh p99 "
               f"{out['impl']['leg_dh']['callback']['p99_ms']:.3f} ms at the callback, "
-              f"{out['impl']['leg_dh']['arrival']['p99_ms']:.3f} ms at DDS arrival (issue: < 1.5 ms)")
+              f"{out['impl']['leg_dh']['arrival']['p99_ms']:.3f} ms at DDS arrival (target: < 1.5 ms)")
         bl.write_json(args.json or workdir / "latency.json", out)
         return 0 if out["impl"]["leg_dh"]["lost"] == 0 else 1
     finally:

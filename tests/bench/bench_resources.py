@@ -12,7 +12,6 @@ import argparse
 import os
 import subprocess
 import sys
-import threading
 import time
 
 import benchlib as bl
@@ -36,8 +35,11 @@ def main():
     bag = workdir / "res_120hz.mcap"
     subprocess.run([lh.leg_dh_bin(), "simulate", "--out", str(bag), "--duration", str(args.seconds + 2),
                     "--seed", "9"], check=True, capture_output=True, timeout=600)
-    # Commands follow the tracked leg: the latest measured angles, clamped into the
-    # limits, sent in step with the bag, so the step limit (measured foot first) accepts them.
+    # With tracking, commands follow the tracked leg: the latest measured angles, clamped
+    # into the limits, sent in step with the bag. The first is judged against the measured
+    # foot (no target published yet), the rest against the last published target; the
+    # simulated session moves the foot at most ~0.25 m/s and 0.7 rad/s (over 25 ms), inside
+    # max_foot_speed and max_foot_angular_speed.
     import yaml
 
     limits = yaml.safe_load(open(lh.ROOT / "config" / "default.yaml"))["leg_dh"]["ros__parameters"]["joint_limits"]
@@ -56,8 +58,6 @@ def main():
         player = subprocess.Popen(["sleep", "1000"]) if args.load == "commands" else subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"), str(bag)],
                                   stdout=subprocess.DEVNULL, env=env)
         bl._children.append(player)
-        # Closed loop: each command is the latest measured angles (clamped into the limits),
-        # so it stays within max_foot_step of the measured foot.
         if args.load != "commands":
             assert h.col["model_error"].wait_count(1, 10.0) >= 1, "no model_error from the player"
         n = int(args.seconds * 120)
@@ -67,7 +67,7 @@ def main():
             if args.load == "tracking":
                 continue
             if args.load == "commands":
-                # No tracking: the step limit starts from the straight leg; a smooth path.
+                # No tracking: the limits start from the straight leg; a smooth path.
                 m = h.angles_msg(bl.trajectory(i), stamp=(1000 + i) * 1_000_000_000)
                 h.pub["angles"].publish(m)
                 echo_pub.publish(m)
@@ -99,7 +99,7 @@ def main():
                   if t["cpu_percent"] >= 0.005 or t["switches_per_s"] >= 0.5],
                  ["tid", "leg_dh thread", "CPU %", "switches/s"])
         print(f"{out['foot_targets']} foot targets, {out['model_errors']} model errors during the load "
-              f"(issue: RSS < 20 MiB, CPU < 3 % of a core)")
+              f"(target: RSS < 20 MiB, CPU < 3 % of a core)")
         bl.write_json(args.json or workdir / "resources.json", out)
         return 0
     finally:

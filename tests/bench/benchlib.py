@@ -89,13 +89,18 @@ def stop_child(p):
 
 
 def trajectory(i, rate=120.0):
-    """A smooth leg motion from the straight leg: foot steps of a few mm at 120 Hz."""
+    """A smooth leg motion from the straight leg: foot steps under 2 mm at 120 Hz.
+
+    The node's speed limits judge commands over arrival time (max_foot_speed 0.5 m/s,
+    max_foot_angular_speed 2 rad/s, from the newest target at least 20 ms older); this path
+    peaks at 0.22 m/s and 0.49 rad/s (Pinocchio, default patient), so commands that arrive
+    bunched by scheduling (3 periods' motion within 20 ms of arrival) stay valid."""
     t = i / rate
     return {
-        "hip_flexion": 0.2 * (1 - math.cos(2 * math.pi * t / 6)),
-        "knee_flexion": 0.5 * (1 - math.cos(2 * math.pi * t / 4)),
-        "hip_adduction": 0.05 * math.sin(2 * math.pi * t / 5),
-        "knee_rotation": 0.1 * math.sin(2 * math.pi * t / 3),
+        "hip_flexion": 0.2 * (1 - math.cos(2 * math.pi * t / 12)),
+        "knee_flexion": 0.5 * (1 - math.cos(2 * math.pi * t / 8)),
+        "hip_adduction": 0.05 * math.sin(2 * math.pi * t / 10),
+        "knee_rotation": 0.1 * math.sin(2 * math.pi * t / 6),
     }
 
 

@@ -13,6 +13,14 @@ Pieces, used by the pytest files in this directory and by tests/bench/:
   matched before anything is sent or timed.
 - `Oracle`: Pinocchio on a URDF (`leg_dh urdf`), the independent FK the node is checked
   against; `diag_statuses()` turns a DiagnosticArray into dicts.
+- `ns_topics(ns)`: the node's topics under a namespace (relative defaults); `Harness(...,
+  topics=)` uses them. `command(..., pace=s)` keeps commands apart in time for the node's
+  speed limits, which judge arrival times.
+- `param_client()`, `get_params()`, `set_params()`, `set_params_atomically()`: the parameter
+  services; `rosout_collector()`: /rosout lines of one node.
+- `SyntheticTracker` / `TrackerThread`: tracked body poses that agree exactly with
+  Pinocchio at given joint values (the tracked ankle is Pinocchio's foot), published at
+  120 Hz; `random_walk()`: commands within a step and a rotation bound.
 """
 
 from __future__ import annotations
@@ -45,7 +53,17 @@ TOPICS = {
     "joint_states": "/leg/joint_states",
     "robot_description": "/robot_description",
     "diagnostics": "/diagnostics",
+    "tf": "/tf",
+    "tf_static": "/tf_static",
 }
+
+
+def ns_topics(ns):
+    """TOPICS of a node in namespace `ns` (e.g. "/left_leg"): the node's default names are
+    relative (leg/..., tracking/..., robot_description), /diagnostics, /tf and /tf_static
+    absolute."""
+    ns = "/" + ns.strip("/") if ns.strip("/") else ""
+    return {k: v if k in ("diagnostics", "tf", "tf_static") else ns + v for k, v in TOPICS.items()}
 
 
 def leg_dh_bin() -> str:
@@ -242,6 +260,17 @@ class Collector:
             return len(self.items)
 
 
+def tf_message_type():
+    """tf2_msgs/msg/TFMessage, built for rclpy by launch_scripts/setup_ros.sh (as leg_msgs is)."""
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError as e:
+        raise RuntimeError(
+            f"tf2_msgs is not importable ({e}): launch_scripts/setup_ros.sh builds tf2_msgs for "
+            "rclpy; run it (or setup_ros.sh --force) and source launch_scripts/env.sh") from e
+    return TFMessage
+
+
 def stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
@@ -257,7 +286,7 @@ class Harness:
 
     def __init__(self, domain_id, name="legdh_harness", tracking_qos_reliable=True,
                  collect=("foot_target", "model_error", "joint_states", "diagnostics",
-                          "robot_description")):
+                          "robot_description"), topics=None):
         require_loopback_namespace()
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
@@ -270,6 +299,8 @@ class Harness:
 
         self.rclpy = rclpy
         self.domain_id = domain_id
+        self.topics = topics = dict(topics or TOPICS)
+        self._last_send = None  # time.monotonic() of the last command sent
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node(f"{name}_{os.getpid()}_{domain_id}", context=self.ctx)
@@ -277,20 +308,27 @@ class Harness:
         self.executor.add_node(self.node)
         self._extra_nodes = []
         self.pub = {
-            "angles": self.node.create_publisher(LegJointAngles, TOPICS["angles"], qos(100)),
-            "joint_states_in": self.node.create_publisher(JointState, TOPICS["joint_states_in"], qos(100)),
+            "angles": self.node.create_publisher(LegJointAngles, topics["angles"], qos(100)),
+            "joint_states_in": self.node.create_publisher(JointState, topics["joint_states_in"], qos(100)),
         }
         tq = qos(100, reliable=tracking_qos_reliable)
         for body in ("pelvis", "femur", "tibia"):
-            self.pub[body] = self.node.create_publisher(PoseStamped, TOPICS[body], tq)
+            self.pub[body] = self.node.create_publisher(PoseStamped, topics[body], tq)
         types = {"foot_target": PoseStamped, "model_error": ModelError, "joint_states": JointState,
                  "diagnostics": DiagnosticArray, "robot_description": String}
+        if "tf" in collect or "tf_static" in collect:
+            types["tf"] = types["tf_static"] = tf_message_type()
         self.col = {}
         self.sub = {}
         for key in collect:
             c = Collector()
-            q = qos(1, transient_local=True) if key == "robot_description" else qos(1000)
-            self.sub[key] = self.node.create_subscription(types[key], TOPICS[key], c, q)
+            if key == "robot_description":
+                q = qos(1, transient_local=True)
+            elif key == "tf_static":
+                q = qos(10, transient_local=True)
+            else:
+                q = qos(1000)
+            self.sub[key] = self.node.create_subscription(types[key], topics[key], c, q)
             self.col[key] = c
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -345,12 +383,24 @@ class Harness:
         m.procedure = procedure
         return m
 
-    def send_angles(self, values=None, stamp=None, procedure=""):
+    def _pace(self, pace):
+        """Waits until `pace` s have passed since the last command this harness sent: the
+        node's speed limits (max_foot_speed, max_foot_angular_speed) judge commands by
+        their arrival times, so a test that means a step to be valid sends it no sooner
+        than the step's length allows."""
+        if pace and self._last_send is not None:
+            left = self._last_send + pace - time.monotonic()
+            if left > 0:
+                time.sleep(left)
+        self._last_send = time.monotonic()
+
+    def send_angles(self, values=None, stamp=None, procedure="", pace=0.0):
         m = self.angles_msg(values, stamp, procedure)
+        self._pace(pace)
         self.pub["angles"].publish(m)
         return m
 
-    def send_joint_state(self, names, positions, stamp=None):
+    def send_joint_state(self, names, positions, stamp=None, pace=0.0):
         from sensor_msgs.msg import JointState
 
         m = JointState()
@@ -358,16 +408,18 @@ class Harness:
         m.position = [float(p) for p in positions]
         if stamp is not None:
             m.header.stamp = make_stamp(stamp)
+        self._pace(pace)
         self.pub["joint_states_in"].publish(m)
         return m
 
-    def command(self, values=None, stamp=None, procedure="", timeout=3.0, joint_state=None):
-        """Sends one command and waits for the foot_target carrying its stamp (or None)."""
+    def command(self, values=None, stamp=None, procedure="", timeout=3.0, joint_state=None, pace=0.0):
+        """Sends one command and waits for the foot_target carrying its stamp (or None).
+        `pace`: at least this many s after the previous command (see `_pace`)."""
         start = len(self.col["foot_target"])
         if joint_state is not None:
-            self.send_joint_state(*joint_state, stamp=stamp)
+            self.send_joint_state(*joint_state, stamp=stamp, pace=pace)
         else:
-            self.send_angles(values, stamp, procedure)
+            self.send_angles(values, stamp, procedure, pace=pace)
         want = stamp
         return self.col["foot_target"].wait_for(
             lambda m: stamp_ns(m.header.stamp) == want, timeout, start=start)
@@ -403,6 +455,59 @@ def commands_status(harness, start, pred, timeout):
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
 
+def rosout_collector(harness, node_name=None, timeout=10.0):
+    """A Collector of /rosout (rcl_interfaces/msg/Log), optionally only `node_name`'s lines,
+    once the node's /rosout writer is matched."""
+    from rcl_interfaces.msg import Log
+
+    col = Collector()
+    if node_name is None:
+        cb = col
+    else:
+        def cb(msg, info):
+            if node_name in msg.name:
+                col(msg, info)
+    harness.node.create_subscription(Log, "/rosout", cb, qos(1000))
+    own = 1 + len(harness._extra_nodes)  # each rclpy node of the harness has its own /rosout writer
+    assert wait_until(lambda: harness.node.count_publishers("/rosout") > own, timeout), \
+        "no /rosout publisher besides the harness's own"
+    time.sleep(0.3)
+    return col
+
+
+# --- parameters (the services `ros2 param` uses) -------------------------------------------
+
+def call(future, timeout=10.0):
+    assert wait_until(future.done, timeout), "service call timed out"
+    return future.result()
+
+
+def param_client(harness, node_name=NODE_NAME, timeout=10.0):
+    """rclpy's AsyncParameterClient for `node_name` ("leg_dh", or "/left_leg/left_leg")."""
+    from rclpy.parameter_client import AsyncParameterClient
+
+    c = AsyncParameterClient(harness.node, node_name)
+    assert c.wait_for_services(timeout_sec=timeout), \
+        f"parameter services of {node_name} not found: {harness.node.get_service_names_and_types()}"
+    return c
+
+
+def get_params(client, names):
+    from rclpy.parameter import parameter_value_to_python
+
+    r = call(client.get_parameters(list(names)))
+    return [parameter_value_to_python(v) for v in r.values]
+
+
+def set_params(client, params):
+    """SetParameters: [SetParametersResult], one per parameter (rclpy Parameter or msg)."""
+    return call(client.set_parameters(list(params))).results
+
+
+def set_params_atomically(client, params):
+    return call(client.set_parameters_atomically(list(params))).result
+
+
 # --- the oracle ----------------------------------------------------------------------------
 
 class Oracle:
@@ -421,12 +526,21 @@ class Oracle:
         self.idx = {j: self.model.joints[self.model.getJointId(j)].idx_q for j in JOINTS}
 
     def foot(self, values: dict):
+        return self.frame("foot", values)
+
+    def frame(self, name, values: dict):
+        """(position, rotation) of URDF link `name` in the root `pelvis` at `values`."""
         q = self.pin.neutral(self.model)
         for j, v in values.items():
             q[self.idx[j]] = v
         self.pin.framesForwardKinematics(self.model, self.data, q)
-        m = self.data.oMf[self.foot_id]
+        m = self.data.oMf[self.model.getFrameId(name)]
         return np.array(m.translation), np.array(m.rotation)
+
+    def transform(self, name, values: dict):
+        """The 4x4 pose of link `name` in `pelvis`."""
+        p, r = self.frame(name, values)
+        return homogeneous(r, p)
 
     def limits(self):
         lo = {j: float(self.model.lowerPositionLimit[self.idx[j]]) for j in JOINTS}
@@ -468,3 +582,178 @@ def write_params(path, extra_yaml="", base=None):
         text = text.rstrip("\n") + "\n" + extra_yaml
     path.write_text(text)
     return path
+
+
+def homogeneous(r, p):
+    t = np.eye(4)
+    t[:3, :3] = r
+    t[:3, 3] = p
+    return t
+
+
+def axis_rotation(axis, angle):
+    """The rotation matrix of `angle` rad about `axis` (Rodrigues)."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    x, y, z = axis
+    c, s = math.cos(angle), math.sin(angle)
+    k = 1 - c
+    return np.array([[c + x * x * k, x * y * k - z * s, x * z * k + y * s],
+                     [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
+                     [z * x * k - y * s, z * y * k + x * s, c + z * z * k]])
+
+
+def rotation_angle(r_a, r_b):
+    """The angle (rad) of the rotation between two orientations."""
+    c = (np.trace(np.asarray(r_a).T @ np.asarray(r_b)) - 1.0) / 2.0
+    return float(math.acos(max(-1.0, min(1.0, c))))
+
+
+def matrix_to_quat(r):
+    """(x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    r = np.asarray(r)
+    tr = np.trace(r)
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s
+    return (x, y, z, w)
+
+
+def random_walk(oracle, rng, count, max_step, max_turn, margin=0.95, free=JOINTS):
+    """`count` joint vectors from the straight leg towards random goals inside the limits
+    (times `margin`), in the fewest equal substeps whose every foot step is at most
+    `max_step` m and `max_turn` rad (Pinocchio decides)."""
+    lo, hi = oracle.limits()
+    lo = np.array([lo[j] * margin if j in free else 0.0 for j in JOINTS])
+    hi = np.array([hi[j] * margin if j in free else 0.0 for j in JOINTS])
+    cur = np.zeros(len(JOINTS))
+    cur_foot = oracle.foot(dict(zip(JOINTS, cur)))
+    out = []
+    while len(out) < count:
+        goal = rng.uniform(lo, hi)
+        n = 1
+        while True:  # fewest equal substeps whose every foot step is below max_step and max_turn
+            path = [cur + (goal - cur) * (k / n) for k in range(1, n + 1)]
+            feet = [oracle.foot(dict(zip(JOINTS, p))) for p in path]
+            prev = [cur_foot] + feet[:-1]
+            steps = [np.linalg.norm(b[0] - a[0]) for a, b in zip(prev, feet)]
+            turns = [rotation_angle(a[1], b[1]) for a, b in zip(prev, feet)]
+            if max(steps) <= max_step and max(turns) <= max_turn:
+                break
+            n *= 2
+        out.extend(path)
+        cur, cur_foot = path[-1], feet[-1]
+    return [dict(zip(JOINTS, map(float, p))) for p in out[:count]]
+
+
+# W (DH frame 0) from the URDF root `pelvis`: T_pelvis_W = Rz(-pi/2), so W_from_pelvis = Rz(+pi/2).
+W_FROM_PELVIS = homogeneous(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.zeros(3))
+
+
+class SyntheticTracker:
+    """Tracked rigid-body poses that agree exactly with the model, for the default femur and
+    tibia calibration (config/default.yaml: each body's frame lies on its segment, with W's
+    axes, at the straight leg) and a given pelvis calibration and pelvis pose.
+
+    `track_from_body`: the pelvis body's 4x4 pose in the tracker frame; `hip_center`,
+    `model_frame_orientation`: calibration.pelvis.* (W in the pelvis body). The femur body
+    moves with the URDF link `femur`, the tibia body with `tibia` (Pinocchio decides where
+    they are), so the node's measurement must recover the joint values, and the tracked
+    ankle (the tibia body's pose applied to calibration.tibia.ankle_center) is Pinocchio's
+    `foot`. Right leg, body_align 0 (W's origin is the measured hip centre)."""
+
+    def __init__(self, oracle, track_from_body, hip_center=(0.0, 0.0, 0.0),
+                 model_frame_orientation=(0.0, 0.0, 0.0, 1.0), femur_length=0.453, tibia_length=0.372,
+                 frame_id="world"):
+        self.oracle = oracle
+        self.frame_id = frame_id
+        self.track_from_body = np.asarray(track_from_body, dtype=float)
+        body_from_w = homogeneous(quat_to_matrix(*model_frame_orientation), np.array(hip_center, dtype=float))
+        self.track_from_w = self.track_from_body @ body_from_w
+        self.track_from_pelvis = self.track_from_w @ W_FROM_PELVIS  # the URDF root in the tracker
+        self.femur_length, self.tibia_length = femur_length, tibia_length
+        straight = {}
+        self._femur0 = np.linalg.inv(oracle.transform("femur", straight))
+        self._tibia0 = np.linalg.inv(oracle.transform("tibia", straight))
+
+    def bodies(self, values):
+        """{"pelvis" | "femur" | "tibia": 4x4 body pose in the tracker frame} at `values`."""
+        assert values.get("body_align", 0.0) == 0.0
+        w_from_pel = W_FROM_PELVIS
+        pel_from_w = np.linalg.inv(w_from_pel)
+        femur_w = w_from_pel @ self.oracle.transform("femur", values) @ self._femur0 @ pel_from_w
+        tibia0_w = homogeneous(np.eye(3), np.array([0.0, 0.0, -self.femur_length]))
+        tibia_w = w_from_pel @ self.oracle.transform("tibia", values) @ self._tibia0 @ pel_from_w @ tibia0_w
+        return {"pelvis": self.track_from_body, "femur": self.track_from_w @ femur_w,
+                "tibia": self.track_from_w @ tibia_w}
+
+    def tracked_ankle(self, values):
+        """The tibia body's pose applied to calibration.tibia.ankle_center (0, 0, -L10)."""
+        t = self.bodies(values)["tibia"]
+        return t[:3, :3] @ np.array([0.0, 0.0, -self.tibia_length]) + t[:3, 3]
+
+    def foot_in_tracker(self, values):
+        """Pinocchio's foot pose (4x4) carried into the tracker frame."""
+        return self.track_from_pelvis @ self.oracle.transform("foot", values)
+
+    def messages(self, values, stamp_ns_):
+        """{"pelvis" | "femur" | "tibia": PoseStamped} with one stamp."""
+        from geometry_msgs.msg import PoseStamped
+
+        out = {}
+        for body, t in self.bodies(values).items():
+            m = PoseStamped()
+            m.header.stamp = make_stamp(stamp_ns_)
+            m.header.frame_id = self.frame_id
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in t[:3, 3])
+            qx, qy, qz, qw = matrix_to_quat(t[:3, :3])
+            m.pose.orientation.x, m.pose.orientation.y = qx, qy
+            m.pose.orientation.z, m.pose.orientation.w = qz, qw
+            out[body] = m
+        return out
+
+
+class TrackerThread:
+    """Publishes SyntheticTracker poses at `rate` Hz with fresh stamps (the harness's clock)
+    until stopped; `bodies` picks which of pelvis/femur/tibia go out; `values` and `bodies`
+    may be changed while it runs. Always stop it (a context manager)."""
+
+    def __init__(self, harness, tracker, values, rate=120.0, bodies=("pelvis", "femur", "tibia")):
+        self.h, self.tracker, self.values, self.rate, self.bodies = harness, tracker, dict(values), rate, bodies
+        self.stamps = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        period = 1.0 / self.rate
+        nxt = time.monotonic()
+        while not self._stop.is_set():
+            now = self.h.node.get_clock().now().nanoseconds
+            msgs = self.tracker.messages(self.values, now)
+            for body in self.bodies:
+                self.h.pub[body].publish(msgs[body])
+            self.stamps.append(now)
+            nxt += period
+            left = nxt - time.monotonic()
+            if left > 0:
+                time.sleep(left)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    def stop(self):
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)

@@ -71,7 +71,7 @@ def test_a_signal_during_a_command_flood_stops_the_node(harness, node_factory, p
     answered, and the node must still stop cleanly (exit 0, within STOP_WITHIN) rather than
     keep serving its backlog or hang. One try per signal, each with a fresh harness: after a
     flood into a restarted node the harness's reader can, rarely, stop accepting the node's
-    repairs and acknowledge nothing more (a capture is described in the issue note; see
+    repairs and acknowledge nothing more (a packet capture showed it; see
     test_node_backpressure.py for what the node does then), a different matter. (The node's
     signal listeners are registered once, before its event loop; this test passes with the
     earlier per-turn `ctrl_c()` too, so it does not single out that race, only the outcome.)"""
@@ -82,11 +82,13 @@ def test_a_signal_during_a_command_flood_stops_the_node(harness, node_factory, p
     sent = 0
 
     def flood(n):
-        # Tiny steps (at most 0.01 rad of knee flexion), so the step limit accepts every one.
+        # Tiny steps of 1e-5 rad (4 um of foot), back and forth within 0.01 rad of knee
+        # flexion (no jump back to 0), so the step and speed limits accept every one.
         nonlocal sent
         for _ in range(n):
             sent += 1
-            harness.pub["angles"].publish(harness.angles_msg({"knee_flexion": 1e-5 * (sent % 1000)},
+            k = sent % 2000
+            harness.pub["angles"].publish(harness.angles_msg({"knee_flexion": 1e-5 * min(k, 2000 - k)},
                                                              stamp=20_000_000_000 + sent))
 
     deadline = lh.time.monotonic() + 15

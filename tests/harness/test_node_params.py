@@ -10,6 +10,8 @@ EXPECTED = [
     "joint_limits.knee_flexion.upper", "joint_limits.knee_flexion.lower",
     "joint_limits.body_align.lower", "tracking.pairing_tolerance",
     "max_foot_step", "tracking_timeout", "coupling.apply_to_commands",
+    "max_foot_rotation_step", "max_foot_speed", "max_foot_angular_speed", "diagnostics_period",
+    "foot_target_frame", "frame_prefix", "publish_tf", "topics.foot_target", "topics.tf",
 ]
 
 
@@ -82,11 +84,14 @@ def test_valid_set_takes_effect_and_republishes_description(harness, client, tmp
 def test_max_foot_step_parameter_is_live(harness, client):
     from rclpy.parameter import Parameter
 
-    # 0.2 rad hip flexion moves the foot ~165 mm: refused at 20 mm, accepted at 0.2 m.
-    assert harness.command({"hip_flexion": 0.2}, stamp=21_000_000_000, timeout=0.5) is None
-    r = result(client.set_parameters([Parameter("max_foot_step", value=0.2)]))
+    # 0.06 rad hip flexion moves the foot 2 * 0.825 * sin(0.03) = 49.5 mm (and turns it
+    # 0.06 rad, under max_foot_rotation_step): refused at 20 mm, accepted at 0.06 m (the
+    # range ends at 0.1 m). 0.5 s after the last command: 0.1 m/s, under max_foot_speed.
+    assert harness.command({}, stamp=20_999_999_999) is not None  # the straight leg: the reference
+    assert harness.command({"hip_flexion": 0.06}, stamp=21_000_000_000, timeout=0.5, pace=0.5) is None
+    r = result(client.set_parameters([Parameter("max_foot_step", value=0.06)]))
     assert r.results[0].successful, r.results[0].reason
-    assert harness.command({"hip_flexion": 0.2}, stamp=21_000_000_001) is not None
+    assert harness.command({"hip_flexion": 0.06}, stamp=21_000_000_001, pace=0.5) is not None
 
 
 @pytest.mark.parametrize("name,value,words", [
@@ -96,7 +101,10 @@ def test_max_foot_step_parameter_is_live(harness, client):
     ("patient.side", "middle", ("side",)),
     ("procedure", "no_such_procedure", ("procedure",)),
     ("max_foot_step", -0.01, ("max_foot_step",)),
+    ("max_foot_step", 0.2, ("max_foot_step",)),   # above the range's 0.1 m
     ("tracking_timeout", 0.0, ("tracking_timeout",)),
+    ("max_foot_rotation_step", 0.0, ("max_foot_rotation_step",)),
+    ("max_foot_speed", 5.0, ("max_foot_speed",)),
 ])
 def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(harness, client, name, value, words):
     from rclpy.parameter import Parameter
@@ -118,21 +126,22 @@ def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(harness, clien
 
 
 def test_atomic_set_valid_only_as_a_whole_is_accepted_whole(client):
-    """A fourth coupling knot needs both arrays at once: alone, either is refused (their
-    lengths differ); in one SetParametersAtomically request both take effect."""
+    """A fourth coupling knot needs the four knot arrays at once: alone, the flexion knots
+    are refused (the other arrays keep three values); in one SetParametersAtomically
+    request all four take effect."""
     from rclpy.parameter import Parameter
 
-    flex, slide = [0.0, 1.0, 1.5, 2.0], [0.0, 0.01, 0.014, 0.02]
-    before = get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])
-    alone = result(client.set_parameters([Parameter("coupling.flexion_knots", value=flex)])).results[0]
-    assert not alone.successful and "same length" in alone.reason, alone.reason
-    assert [list(v) for v in get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])] == \
-        [list(v) for v in before]
-    r = result(client.set_parameters_atomically([Parameter("coupling.flexion_knots", value=flex),
-                                                 Parameter("coupling.sliding_knots", value=slide)]))
+    names = ["coupling.flexion_knots", "coupling.sliding_knots", "coupling.medial_knots",
+             "coupling.gap_knots"]
+    values = [[0.0, 1.0, 1.5, 2.0], [0.0, 0.01, 0.014, 0.02], [0.0, 0.0005, 0.001, 0.001],
+              [0.0, 0.0, 0.0005, 0.001]]
+    before = get(client, names)
+    alone = result(client.set_parameters([Parameter(names[0], value=values[0])])).results[0]
+    assert not alone.successful and "one value per coupling.flexion_knots" in alone.reason, alone.reason
+    assert [list(v) for v in get(client, names)] == [list(v) for v in before]
+    r = result(client.set_parameters_atomically([Parameter(n, value=v) for n, v in zip(names, values)]))
     assert r.result.successful, r.result.reason
-    got = get(client, ["coupling.flexion_knots", "coupling.sliding_knots"])
-    assert [list(v) for v in got] == [flex, slide]
+    assert [list(v) for v in get(client, names)] == values
 
 
 def test_atomic_set_with_a_bad_member_changes_nothing(harness, client):

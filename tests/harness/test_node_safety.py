@@ -2,6 +2,9 @@
 
 After each bad message the node must still answer a good one (it neither died nor latched),
 and the good one is judged against the last accepted target (the straight leg here).
+Commands meant to pass only one limit's test are paced so that the speed limits
+(max_foot_speed 0.5 m/s, max_foot_angular_speed 2 rad/s, over arrival time) do not refuse
+them first; test_node_motion_limits.py tests those.
 """
 
 import math
@@ -32,7 +35,9 @@ BAD = [
      "knee_sliding", ("knee_arthroscopy", "locked")),
     ("unknown_procedure", {"angles": {"knee_flexion": 0.01}, "procedure": "hip_replacement_xyz"},
      "procedure", ("hip_replacement_xyz",)),
-    ("step_too_big", {"angles": {"hip_flexion": 0.2}}, "max_foot_step", ("0.02", "step", "20")),
+    # 0.04 rad of hip flexion: 33 mm, but only 0.04 rad of rotation (max_foot_rotation_step
+    # 0.1) and, 0.2 s after the baseline, 0.17 m/s (max_foot_speed 0.5): only the step is too big.
+    ("step_too_big", {"angles": {"hip_flexion": 0.04}}, "max_foot_step", ("0.02", "step", "20")),
 ]
 
 
@@ -70,6 +75,7 @@ def test_bad_command_is_refused_and_diagnosed(harness, node, case, urdf_of, para
     _, spec, field, words = case
     base = baseline_status(harness)
     acc0, rej0 = counters(base)
+    lh.time.sleep(0.2)  # after the baseline target: no speed limit comes into it
     ft_start = len(harness.col["foot_target"])
     d_start = len(harness.col["diagnostics"])
     t_sent = lh.time.monotonic()
@@ -124,8 +130,9 @@ def test_step_limit_boundary_and_reference(harness, node):
     assert harness.command({"hip_flexion": th_ok}, stamp=9_000_000_001) is not None
     # From th_ok, 0.0205 m further is refused; the reference stays at th_ok.
     th_next_bad = th_ok + th_bad
-    assert harness.command({"hip_flexion": th_next_bad}, stamp=9_000_000_002, timeout=QUIET) is None
-    assert harness.command({"hip_flexion": th_ok + th_ok}, stamp=9_000_000_003) is not None
+    # 0.1 s apart: at most 0.2 m/s, so only the step limit decides.
+    assert harness.command({"hip_flexion": th_next_bad}, stamp=9_000_000_002, timeout=QUIET, pace=0.1) is None
+    assert harness.command({"hip_flexion": th_ok + th_ok}, stamp=9_000_000_003, pace=0.1) is not None
 
 
 def test_rejections_reach_rosout(harness, node):

@@ -1,11 +1,12 @@
 """Tracking: model_error while poses arrive; /diagnostics WARN within 100 ms of the tracker
-stopping, OK again when it resumes; foot targets in the tracking frame while tracking is fresh.
+stopping, OK again when it resumes; with foot_target_frame set to the tracker's frame, foot
+targets in it (test_node_target_frame.py has the rest of that contract).
 
 Poses come from a simulated session bag (bag_player.read_bag, the independent reader),
 published by the harness itself with sensor-data QoS (best effort), so this also checks that
 a best-effort publisher matches the node's tracking subscriptions.
 
-Margin: the issue asks for WARN within 100 ms of the tracker stopping; the test allows
+Margin: the target is WARN within 100 ms of the tracker stopping; the test allows
 100 ms + 60 ms (DDS delivery on loopback is well under 1 ms; the rest is scheduling of the
 node's timer, the harness's executor thread and the GIL on a loaded 2-core machine).
 """
@@ -33,10 +34,15 @@ def sim(tmp_path_factory, node_bin):
 
 
 @pytest.fixture
-def tracked(dds_ok, domain_id, node_factory, sim):
+def node_args():
+    return ()
+
+
+@pytest.fixture
+def tracked(dds_ok, domain_id, node_factory, sim, node_args):
     h = lh.Harness(domain_id, tracking_qos_reliable=False)
     try:
-        node = node_factory(sim["yaml"])
+        node = node_factory(sim["yaml"], extra_args=node_args)
         h.handshake(inputs=("angles", "pelvis", "femur", "tibia"),
                     outputs=("foot_target", "model_error", "diagnostics"))
         yield h, node
@@ -110,53 +116,40 @@ def quat_matrix(q):
     return lh.quat_to_matrix(*q)
 
 
-def test_foot_target_is_in_the_tracking_frame_while_tracking_is_fresh(tracked, sim, urdf_of, tmp_path):
-    """A static tracker (one sample re-sent at 120 Hz with fresh stamps); the command is that
-    sample's measured angles (from the offline replay), so the first step is small. The target
-    must be T_track_pelvisbody * T_body_W * (Pinocchio foot in W), frame = the pose's frame_id."""
-    import csv
+@pytest.mark.parametrize("node_args", [("-p", "foot_target_frame:=tracking")])
+def test_foot_target_is_in_the_tracking_frame_while_tracking_is_fresh(tracked, sim, urdf_of, node_args):
+    """foot_target_frame = the session's tracker frame ("tracking"); a static tracker (one
+    pelvis sample of the session re-sent at 120 Hz with fresh stamps; femur and tibia are
+    not sent, so no measured foot comes into it) and a command near the straight leg. The
+    target must be T_track_pelvisbody * T_body_W * (Pinocchio foot in W), with the
+    session's CT calibration of the pelvis, frame = the pose's frame_id."""
     import threading
 
     import yaml
 
     h, _ = tracked
-    out = tmp_path / "offline"
-    subprocess.run([lh.leg_dh_bin(), "replay", str(sim["bag"]), "--config", str(sim["yaml"]),
-                    "--out", str(out), "--no-plots"], check=True, capture_output=True, timeout=300)
-    rows = list(csv.DictReader(open(out / "errors.csv", newline="")))
-    row = next(r for r in rows if not r["out_of_limits"])
-    sample = {}
-    from bag_player import TRACKING
-
-    sec, _, frac = row["stamp"].partition(".")
-    want_ns = int(sec) * 10**9 + int((frac + "0" * 9)[:9])
-    for _t, topic, f in sim["records"]:
-        if f[0] * 10**9 + f[1] == want_ns:
-            sample[topic] = f
-    assert set(sample) == set(TRACKING), sample.keys()
-    pubs = {t: h.pub[t.rsplit("/", 1)[1]] for t in TRACKING}
+    pelvis = next(f for _t, topic, f in sim["records"] if topic == "/tracking/pelvis")
+    assert pelvis[2] == "tracking", pelvis[2]
     stop = threading.Event()
 
     def tracker():
         while not stop.is_set():
             now = h.node.get_clock().now().nanoseconds
-            for topic in TRACKING:
-                f = list(sample[topic])
-                f[0], f[1] = now // 10**9, now % 10**9
-                pubs[topic].publish(bag_player.to_pose_stamped(tuple(f)))
+            f = list(pelvis)
+            f[0], f[1] = now // 10**9, now % 10**9
+            h.pub["pelvis"].publish(bag_player.to_pose_stamped(tuple(f)))
             time.sleep(1 / 120)
 
+    values = {"knee_flexion": 0.01, "hip_flexion": 0.005}
     th = threading.Thread(target=tracker, daemon=True)
     th.start()
     try:
-        assert h.col["model_error"].wait_count(5, 3.0) >= 5, "no model_error from the static tracker"
-        values = {j: float(row[j]) for j in lh.JOINTS}
+        time.sleep(0.2)
         msg = h.command(values, stamp=30_000_000_000)
-        assert msg is not None, "no foot target for the measured angles while tracking"
+        assert msg is not None, "no foot target near the straight leg while the pelvis is tracked"
     finally:
         stop.set()
         th.join(timeout=5)
-    pelvis = sample["/tracking/pelvis"]
     assert msg.header.frame_id == pelvis[2], (msg.header.frame_id, pelvis[2])
     cal = yaml.safe_load(open(sim["yaml"]))["leg_dh"]["ros__parameters"]["calibration"]["pelvis"]
     r_track_body, p_track_body = quat_matrix(pelvis[4]), np.array(pelvis[3])
