@@ -58,8 +58,11 @@ leg_dh:
       k_ts_max: 0.021   # Maximum tibial sliding (m, [0.0, 0.05])
     coupling:
       flexion_knots: [0.0, 1.5114551322270893, 2.0943951023931953]   # Knee flexion at the knots of the sliding curve, strictly increasing (rad, [-3.141592653589793, 3.141592653589793])
-      sliding_knots: [0.0, 0.0145, 0.021]   # Knee sliding at the knots: a monotone cubic of flexion, flat outside the knots (m, [-0.05, 0.05])
-      apply_to_commands: false   # Replace a command's knee_sliding by the sliding curve at its knee_flexion
+      sliding_knots: [0.0, 0.0145, 0.021]   # Knee sliding (anterior tibial translation) at the flexion knots: a shape-preserving cubic of flexion, flat outside the knots (m, [-0.05, 0.05])
+      medial_knots: [0.0, 0.0, 0.0]   # Medial tibial translation at the flexion knots (same curve kind) (m, [-0.02, 0.02])
+      gap_knots: [0.0, 0.0, 0.0]   # Knee distraction at the flexion knots (same curve kind) (m, [-0.02, 0.02])
+      apply_to_commands: false   # Replace a command's knee_sliding, knee_medial and knee_gap by the coupling curves at its knee_flexion
+      learn: false   # Learn the patient's hip centre and knee curves from every tracking sample (published on leg/knee_calibration; model_error's coupled error uses the learned curves; ~/apply_calibration applies them)
     tracking:
       pelvis_topic: "tracking/pelvis"   # Pelvis rigid body (geometry_msgs/msg/PoseStamped)
       femur_topic: "tracking/femur"   # Femur rigid body (geometry_msgs/msg/PoseStamped)
@@ -79,6 +82,7 @@ leg_dh:
       desired_joint_states: "leg/desired_joint_states"   # Commands by canonical joint name (sensor_msgs/msg/JointState)
       foot_target: "leg/foot_target"   # Foot targets (geometry_msgs/msg/PoseStamped)
       model_error: "leg/model_error"   # Model versus measured (leg_msgs/msg/ModelError)
+      knee_calibration: "leg/knee_calibration"   # What the node learns of the patient's knee (leg_msgs/msg/KneeCalibration, transient local)
       joint_states: "leg/joint_states"   # Measured joints, URDF names (sensor_msgs/msg/JointState)
       robot_description: "robot_description"   # The URDF (std_msgs/msg/String, transient local)
       diagnostics: "/diagnostics"   # Status (diagnostic_msgs/msg/DiagnosticArray)

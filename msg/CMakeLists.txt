@@ -10,6 +10,7 @@ find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/KneeCalibration.msg"
   "msg/LegJointAngles.msg"
   "msg/ModelError.msg"
   DEPENDENCIES std_msgs geometry_msgs

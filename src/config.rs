@@ -13,7 +13,7 @@ use crate::bag::TrackingTopics;
 use crate::measure::uncertainty::UncertaintyInputs;
 use crate::measure::{Calibration, Measurer, MeasurerError};
 use crate::model::{
-    Joint, JointLimits, Leg, LegError, Limit, Procedure, Side, SlidingCurve, JOINT_COUNT,
+    Joint, JointLimits, KneeCoupling, Leg, LegError, Limit, Procedure, Side, JOINT_COUNT,
 };
 use crate::params::{self, NodeId, ParamError, Settings};
 
@@ -57,11 +57,14 @@ pub struct LegConfig {
     pub tracking: TrackingConfig,
 }
 
-/// Knee sliding as a function of flexion: knots of a monotone cubic (rad → m).
+/// The knee translations as functions of flexion: knots of shape-preserving cubics
+/// (rad → m), one flexion grid for the three.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CouplingKnots {
     pub flexion_knots: Vec<f64>,
     pub sliding_knots: Vec<f64>,
+    pub medial_knots: Vec<f64>,
+    pub gap_knots: Vec<f64>,
 }
 
 /// Where the tracked rigid bodies arrive and how their stamps are paired.
@@ -136,6 +139,8 @@ impl LegConfig {
             coupling: CouplingKnots {
                 flexion_knots: Vec::new(),
                 sliding_knots: Vec::new(),
+                medial_knots: Vec::new(),
+                gap_knots: Vec::new(),
             },
             tracking: TrackingConfig {
                 pelvis_topic: String::new(),
@@ -178,9 +183,13 @@ impl LegConfig {
         Leg::new(self.side, self.femur_length, self.tibia_length)
     }
 
-    /// The sliding curve s(knee_flexion).
-    pub fn sliding_curve(&self) -> Result<SlidingCurve, crate::model::coupling::CouplingError> {
-        SlidingCurve::new(&self.coupling.flexion_knots, &self.coupling.sliding_knots)
+    /// The knee translations as curves of knee flexion.
+    pub fn knee_coupling(&self) -> Result<KneeCoupling, crate::model::coupling::CouplingError> {
+        let k = &self.coupling;
+        KneeCoupling::new(
+            &k.flexion_knots,
+            [&k.sliding_knots, &k.medial_knots, &k.gap_knots],
+        )
     }
 
     /// The measurement pipeline of this patient.
@@ -191,7 +200,7 @@ impl LegConfig {
             self.tibia_length,
             &self.calibration,
             &self.limits,
-            self.sliding_curve()?,
+            self.knee_coupling()?,
             &self.uncertainty,
         )
     }
@@ -258,28 +267,26 @@ impl LegConfig {
             ));
         }
         let k = &self.coupling;
-        if k.flexion_knots.len() != k.sliding_knots.len() {
-            return Err(invalid(
-                "coupling",
-                format!(
-                    "flexion_knots and sliding_knots need the same length (got {} and {})",
-                    k.flexion_knots.len(),
-                    k.sliding_knots.len()
-                ),
-            ));
+        for (key, knots) in [
+            ("coupling.sliding_knots", &k.sliding_knots),
+            ("coupling.medial_knots", &k.medial_knots),
+            ("coupling.gap_knots", &k.gap_knots),
+        ] {
+            if knots.len() != k.flexion_knots.len() {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "needs one value per coupling.flexion_knots entry ({}), got {}",
+                        k.flexion_knots.len(),
+                        knots.len()
+                    ),
+                ));
+            }
         }
         if k.flexion_knots.windows(2).any(|w| w[1] <= w[0]) {
             return Err(invalid(
                 "coupling.flexion_knots",
                 "must be strictly increasing",
-            ));
-        }
-        let rising = k.sliding_knots.windows(2).all(|w| w[1] >= w[0]);
-        let falling = k.sliding_knots.windows(2).all(|w| w[1] <= w[0]);
-        if !(rising || falling) {
-            return Err(invalid(
-                "coupling.sliding_knots",
-                "must be monotone (the curve is a monotone cubic)",
             ));
         }
         // The model must be buildable, not just well-formed (the URDF and measurer use it).

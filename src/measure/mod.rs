@@ -7,12 +7,14 @@ mod calibration;
 pub mod pairing;
 pub mod pipeline;
 pub mod pose;
+mod sampler;
 pub mod uncertainty;
 
 pub use calibration::Calibration;
 pub use pairing::{Body, Paired, Pairer, SkipReason};
 pub use pipeline::{Measurement, Measurer, MeasurerError};
 pub use pose::RigidPose;
+pub use sampler::{Outcome, Sample, Sampler, TrackedPose};
 
 /// Why a sample produced no measurement. Never a number in disguise.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -14,7 +14,7 @@ use super::Calibration;
 use super::{MeasureError, RigidPose};
 use crate::model::coupling::CouplingError;
 use crate::model::{
-    Anatomical, Joint, JointLimits, Leg, LegError, Side, SlidingCurve, JOINT_COUNT,
+    Anatomical, Joint, JointLimits, KneeCoupling, Leg, LegError, Side, JOINT_COUNT,
 };
 
 #[derive(Debug, thiserror::Error)]
@@ -41,7 +41,7 @@ pub struct Measurement {
     pub knee_model: Vector3<f64>,
     /// The paper's model: measured hip and knee angles, knee translations zero.
     pub foot_model: Vector3<f64>,
-    /// The coupled model: knee_sliding = s(knee_flexion), other translations zero.
+    /// The coupled model: the knee translations from the coupling curves of knee_flexion.
     pub foot_model_coupled: Vector3<f64>,
     pub knee_error: Vector3<f64>,
     pub foot_error: Vector3<f64>,
@@ -60,7 +60,7 @@ pub struct Measurement {
 }
 
 /// The configured measurement: an immutable right-leg chain with the CT lengths, the
-/// calibration, limits, the sliding curve and the bound, built once.
+/// calibration, limits, the knee coupling curves and the bound, built once.
 #[derive(Debug, Clone)]
 pub struct Measurer {
     leg: Leg,
@@ -69,7 +69,7 @@ pub struct Measurer {
     /// W's axes in the pelvis body's frame, as a matrix.
     pelvis_r_w: Matrix3<f64>,
     limits: JointLimits,
-    curve: SlidingCurve,
+    coupling: KneeCoupling,
     bound: UncertaintyBound,
 }
 
@@ -89,7 +89,7 @@ impl Measurer {
         tibia_length: f64,
         calibration: &Calibration,
         limits: &JointLimits,
-        curve: SlidingCurve,
+        coupling: KneeCoupling,
         uncertainty: &UncertaintyInputs,
     ) -> Result<Self, MeasurerError> {
         Ok(Self {
@@ -101,7 +101,7 @@ impl Measurer {
                 .to_rotation_matrix()
                 .into_inner(),
             limits: *limits,
-            curve,
+            coupling,
             bound: bound(uncertainty, femur_length, tibia_length),
         })
     }
@@ -110,8 +110,8 @@ impl Measurer {
         self.bound
     }
 
-    pub fn sliding_curve(&self) -> &SlidingCurve {
-        &self.curve
+    pub fn coupling(&self) -> &KneeCoupling {
+        &self.coupling
     }
 
     /// The foot error (m) of the model fed with the measured angles and the given knee
@@ -178,9 +178,11 @@ impl Measurer {
         angles.set(Joint::KneeMedial, t.y);
         angles.set(Joint::KneeGap, t.z);
 
-        // The coupled model differs only in q6, a prismatic joint along z5 that turns
-        // nothing: every later frame, the foot included, moves by s·z5. No second FK.
-        let foot_coupled = foot_model + axis(5) * self.curve.eval(knee_flexion);
+        // The coupled model differs only in q6, q8 and q9, prismatic joints along z5, z7
+        // and z8 that turn nothing: every later frame, the foot included, moves by
+        // s·z5 + m·z7 + g·z8. No second FK.
+        let [s, m, g] = self.coupling.eval(knee_flexion);
+        let foot_coupled = foot_model + axes * Vector3::new(s, m, g);
 
         let mut out_of_limits = [false; JOINT_COUNT];
         for joint in Joint::ALL {

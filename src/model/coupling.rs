@@ -5,13 +5,15 @@
 //! that rose past 21 mm between knots would be anatomy nobody measured), and is held
 //! flat outside the knot range.
 
+use super::joints::{Anatomical, Joint};
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CouplingError {
     #[error("flexion and sliding knots need the same length, at least 2 (got {0} and {1})")]
     Length(usize, usize),
     #[error("flexion knots must be finite and strictly increasing")]
     NotIncreasing,
-    #[error("sliding knots must be finite")]
+    #[error("translation knots must be finite")]
     NotFinite,
 }
 
@@ -86,6 +88,46 @@ impl SlidingCurve {
             + h10 * h * self.slope[k]
             + h01 * self.y[k + 1]
             + h11 * h * self.slope[k + 1]
+    }
+}
+
+/// The three knee translations (sliding, medial, gap; m) as curves of knee flexion on one
+/// knot grid, each a shape-preserving cubic flat outside the knots. All-zero medial and
+/// gap knots give the paper's coupling, sliding only.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KneeCoupling {
+    pub sliding: SlidingCurve,
+    pub medial: SlidingCurve,
+    pub gap: SlidingCurve,
+}
+
+impl KneeCoupling {
+    pub fn new(flexion: &[f64], translations: [&[f64]; 3]) -> Result<Self, CouplingError> {
+        let [s, m, g] = translations;
+        Ok(Self {
+            sliding: SlidingCurve::new(flexion, s)?,
+            medial: SlidingCurve::new(flexion, m)?,
+            gap: SlidingCurve::new(flexion, g)?,
+        })
+    }
+
+    /// (sliding, medial, gap) at `flexion` (rad).
+    pub fn eval(&self, flexion: f64) -> [f64; 3] {
+        [
+            self.sliding.eval(flexion),
+            self.medial.eval(flexion),
+            self.gap.eval(flexion),
+        ]
+    }
+
+    /// `anat` with its knee translations replaced by the curves at its knee flexion.
+    pub fn apply(&self, anat: &Anatomical) -> Anatomical {
+        let [s, m, g] = self.eval(anat.get(Joint::KneeFlexion));
+        let mut out = *anat;
+        out.set(Joint::KneeSliding, s);
+        out.set(Joint::KneeMedial, m);
+        out.set(Joint::KneeGap, g);
+        out
     }
 }
 

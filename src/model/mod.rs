@@ -8,7 +8,7 @@ pub mod joints;
 pub mod leg;
 pub mod limits;
 
-pub use coupling::SlidingCurve;
+pub use coupling::{KneeCoupling, SlidingCurve};
 pub use dh::{DhLink, JointKind};
 pub use jacobian::Jacobian;
 pub use joints::{Anatomical, DhVariables, Joint, JOINT_COUNT, JOINT_NAMES};

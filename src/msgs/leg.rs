@@ -150,3 +150,51 @@ impl ModelError {
         }
     }
 }
+
+/// `leg_msgs/msg/KneeCalibration`: what the node is learning of the patient's knee and
+/// hip centre (see `msg/msg/KneeCalibration.msg`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct KneeCalibration {
+    pub header: Header,
+    pub samples: u64,
+    pub flexion_knots: Vec<f64>,
+    pub sliding_knots: Vec<f64>,
+    pub medial_knots: Vec<f64>,
+    pub gap_knots: Vec<f64>,
+    pub knot_samples: Vec<u64>,
+    pub prior_only: Vec<bool>,
+    pub flexion_covered_min: f64,
+    pub flexion_covered_max: f64,
+    pub sliding_rms: f64,
+    pub medial_rms: f64,
+    pub gap_rms: f64,
+    pub hip_center_valid: bool,
+    pub hip_center: Point,
+    pub hip_rms_residual: f64,
+    pub hip_range_of_motion: f64,
+    pub status: String,
+}
+ros_message!(
+    KneeCalibration,
+    "leg_msgs/msg/KneeCalibration",
+    [
+        ("header", "std_msgs/Header"),
+        ("samples", "uint64"),
+        ("flexion_knots", "float64[]"),
+        ("sliding_knots", "float64[]"),
+        ("medial_knots", "float64[]"),
+        ("gap_knots", "float64[]"),
+        ("knot_samples", "uint64[]"),
+        ("prior_only", "bool[]"),
+        ("flexion_covered_min", "float64"),
+        ("flexion_covered_max", "float64"),
+        ("sliding_rms", "float64"),
+        ("medial_rms", "float64"),
+        ("gap_rms", "float64"),
+        ("hip_center_valid", "bool"),
+        ("hip_center", "geometry_msgs/Point"),
+        ("hip_rms_residual", "float64"),
+        ("hip_range_of_motion", "float64"),
+        ("status", "string"),
+    ]
+);

@@ -19,7 +19,7 @@ pub use common::{
     PoseStamped, Quaternion, StringMsg, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 pub use definitions::Definition;
-pub use leg::{LegJointAngles, ModelError};
+pub use leg::{KneeCalibration, LegJointAngles, ModelError};
 
 /// A ROS 2 message type: its name and its fields as its `.msg` declares them.
 pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned {

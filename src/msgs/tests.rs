@@ -58,6 +58,10 @@ fn leg_msgs_structs_match_the_msg_files_field_by_field() {
         parse_msg(&msg_file("ModelError")),
         fields_of::<ModelError>()
     );
+    assert_eq!(
+        parse_msg(&msg_file("KneeCalibration")),
+        fields_of::<KneeCalibration>()
+    );
     // The canonical joints, in DH order, between the header and the procedure.
     let joints: Vec<&str> = LegJointAngles::FIELDS[1..11]
         .iter()
@@ -86,6 +90,7 @@ fn serde_field_order_is_the_declared_order() {
     check::<DiagnosticArray>();
     check::<LegJointAngles>();
     check::<ModelError>();
+    check::<KneeCalibration>();
 }
 
 #[test]

@@ -8,6 +8,7 @@
 //! [`CommandGate::commit`] records a target only once it went out, so the limits always
 //! start from what a subscriber can have seen.
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
@@ -15,7 +16,7 @@ use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 use crate::config::LegConfig;
 use crate::measure::{Calibration, RigidPose};
 use crate::model::limits::validate;
-use crate::model::{Anatomical, Joint, JointError, Leg, SlidingCurve};
+use crate::model::{Anatomical, Joint, JointError, KneeCoupling, Leg};
 use crate::params::MotionLimits;
 
 /// Why a command produced no foot target. `field()` names what was wrong.
@@ -89,7 +90,7 @@ impl Rejection {
 pub struct CommandModel {
     pub config: LegConfig,
     pub leg: Leg,
-    pub curve: SlidingCurve,
+    pub coupling: KneeCoupling,
     pub limits: MotionLimits,
     pub apply_coupling: bool,
 }
@@ -117,30 +118,41 @@ pub struct Placement {
 /// sample delivered early by the network (two commands in one datagram) does not read
 /// as a burst of speed, while a fast stream is still judged over this window.
 pub const SPEED_WINDOW: Duration = Duration::from_millis(20);
-/// Published targets remembered for the speed window (more than a 1 kHz stream needs).
-const HISTORY: usize = 64;
+/// Published targets kept for the speed window: the targets of the last
+/// [`SPEED_WINDOW`] and one older. Beyond this many in one window (over 50,000 a second)
+/// the oldest goes early, so the speed is judged over a shorter, stricter window.
+const HISTORY: usize = 1024;
 
 /// The published targets the limits start from, and the last command as commanded.
 #[derive(Debug, Clone)]
 pub struct CommandGate {
     last: Anatomical,
-    /// Ring of (target in the published frame, arrival); `head` is the newest.
-    history: [Option<(IsometryMatrix3<f64>, Instant)>; HISTORY],
-    head: usize,
+    /// (target in the published frame, arrival), oldest first; allocated once.
+    history: VecDeque<(IsometryMatrix3<f64>, Instant)>,
 }
 
 impl Default for CommandGate {
     fn default() -> Self {
         Self {
             last: Anatomical::STRAIGHT,
-            history: [None; HISTORY],
-            head: 0,
+            history: VecDeque::with_capacity(HISTORY),
         }
     }
 }
 
+/// The angle of `a⁻¹·b`, from its sine and cosine: `acos` of the trace alone turns
+/// rounding above 1 into NaN for two equal rotations, and loses precision near 0.
 fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
-    a.rotation_to(b).angle()
+    let m = a.rotation_to(b).into_inner();
+    let sin = 0.5
+        * Vector3::new(
+            m[(2, 1)] - m[(1, 2)],
+            m[(0, 2)] - m[(2, 0)],
+            m[(1, 0)] - m[(0, 1)],
+        )
+        .norm();
+    let cos = 0.5 * (m.trace() - 1.0);
+    sin.atan2(cos)
 }
 
 impl CommandGate {
@@ -149,23 +161,16 @@ impl CommandGate {
     }
 
     fn newest(&self) -> Option<(IsometryMatrix3<f64>, Instant)> {
-        self.history[self.head]
+        self.history.back().copied()
     }
 
     /// The newest target that arrived at least [`SPEED_WINDOW`] before `now`, else the
     /// oldest one kept.
     fn speed_reference(&self, now: Instant) -> Option<(IsometryMatrix3<f64>, Instant)> {
-        let mut oldest = None;
-        for k in 0..HISTORY {
-            let Some(e) = self.history[(self.head + HISTORY - k) % HISTORY] else {
-                break;
-            };
-            if now.saturating_duration_since(e.1) >= SPEED_WINDOW {
-                return Some(e);
-            }
-            oldest = Some(e);
-        }
-        oldest
+        let old = self
+            .history
+            .partition_point(|(_, at)| now.saturating_duration_since(*at) >= SPEED_WINDOW);
+        self.history.get(old.saturating_sub(1)).copied()
     }
 
     /// The values a JointState names replace the last published ones; the rest stay.
@@ -212,14 +217,13 @@ impl CommandGate {
             .procedure(Some(procedure))
             .map_err(|e| Rejection::Procedure(strip_procedure(&e.to_string())))?;
         validate(&anat, &model.config.limits, proc)?;
-        let mut run = anat;
-        if model.apply_coupling {
-            run.set(
-                Joint::KneeSliding,
-                model.curve.eval(anat.get(Joint::KneeFlexion)),
-            );
+        let run = if model.apply_coupling {
+            let run = model.coupling.apply(&anat);
             validate(&run, &model.config.limits, proc)?;
-        }
+            run
+        } else {
+            anat
+        };
         let target = place.frame_from_w * model.leg.foot_pose(&run.to_dh());
         let straight = || place.frame_from_w * model.leg.foot_pose(&Anatomical::STRAIGHT.to_dh());
         let (from, base, base_rotation) = match (self.newest(), place.measured_foot) {
@@ -290,8 +294,16 @@ impl CommandGate {
     /// JointState merges go on from it.
     pub fn commit(&mut self, accepted: &Accepted, at: Instant) {
         self.last = accepted.commanded;
-        self.head = (self.head + 1) % HISTORY;
-        self.history[self.head] = Some((accepted.target, at));
+        if self.history.len() == HISTORY {
+            self.history.pop_front();
+        }
+        self.history.push_back((accepted.target, at));
+        // An entry older than one that is already a window old is never a reference again.
+        while self.history.len() >= 2
+            && at.saturating_duration_since(self.history[1].1) >= SPEED_WINDOW
+        {
+            self.history.pop_front();
+        }
     }
 }
 
@@ -333,7 +345,7 @@ mod tests {
         let config = LegConfig::builtin();
         CommandModel {
             leg: config.leg().unwrap(),
-            curve: config.sliding_curve().unwrap(),
+            coupling: config.knee_coupling().unwrap(),
             config,
             limits: limits(step),
             apply_coupling: false,
@@ -533,6 +545,64 @@ mod tests {
         let at = t0 + Duration::from_millis(26);
         let ok = g.check(&m, with(Joint::KneeFlexion, 0.02), "", &root(), at);
         assert!(ok.is_ok(), "{ok:?}: {} m in 26 ms", chord(0.02));
+    }
+
+    #[test]
+    fn a_held_pose_is_never_refused() {
+        // Re-sending the last target: zero motion, however fast, for any pose.
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        for k in 0..200 {
+            let mut a = with(Joint::KneeFlexion, 0.001 * k as f64);
+            a.set(Joint::HipRotation, 0.0005 * k as f64);
+            let at = t0 + Duration::from_millis(40 * k);
+            let acc = g.check(&m, a, "", &root(), at).unwrap();
+            g.commit(&acc, at);
+            for j in 1..3 {
+                let again = at + Duration::from_micros(j);
+                let r = g.check(&m, a, "", &root(), again);
+                assert!(r.is_ok(), "pose {k}, repeat {j}: {r:?}");
+            }
+        }
+        let r = Rotation3::from_euler_angles(0.3, -0.2, 0.1);
+        assert_eq!(angle_between(&r, &r), 0.0);
+        assert!(
+            (angle_between(&r, &(r * Rotation3::from_euler_angles(1e-9, 0.0, 0.0))) - 1e-9).abs()
+                < 1e-15
+        );
+    }
+
+    #[test]
+    fn a_clumped_stream_is_judged_over_the_window() {
+        // Clumps of 100 targets 1 µs apart, each 1 µm further, every 20 ms: within a
+        // clump 1 m/s, over the window 100 µm / 20 ms = 5 mm/s. Judged from a window
+        // back, every target goes out; judged from the previous target, none after the
+        // first of each clump would.
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let start = Instant::now();
+        let a = g
+            .check(&m, Anatomical::STRAIGHT, "", &root(), start)
+            .unwrap();
+        g.commit(&a, start);
+        let t0 = start + Duration::from_secs(1);
+        let mut sent = 0;
+        let mut k = 1u32;
+        for clump in 0..10u64 {
+            for j in 0..100u64 {
+                let at = t0 + Duration::from_millis(20 * clump) + Duration::from_micros(j);
+                let knee = f64::from(k) * 1e-6 / L10;
+                k += 1;
+                let r = g.check(&m, with(Joint::KneeFlexion, knee), "", &root(), at);
+                if let Ok(acc) = r {
+                    g.commit(&acc, at);
+                    sent += 1;
+                }
+            }
+        }
+        assert_eq!(sent, 1000);
+        assert!(g.history.len() <= 101, "{}", g.history.len());
     }
 
     #[test]

@@ -13,8 +13,8 @@ use super::messages::{
     DiagnosticArray, Header, JointState, LegJointAngles, ModelError, Point, Pose, PoseStamped,
     Quaternion, TFMessage, Time, Transform, TransformStamped,
 };
-use super::tracking::{Arrival, Sample, TrackingState};
-use crate::measure::{Body, Measurer};
+use super::tracking::{Sample, TrackingState};
+use crate::measure::{Body, Measurer, TrackedPose};
 use crate::model::{pelvis_from_w, JOINT_NAMES};
 use crate::params::Settings;
 use crate::urdf::LinkTree;
@@ -49,8 +49,8 @@ fn command_model(s: &Settings) -> Result<(CommandModel, Measurer, LinkTree), Cor
     let c = &s.config;
     let model = CommandModel {
         leg: c.leg().map_err(|e| CoreError::Model(e.to_string()))?,
-        curve: c
-            .sliding_curve()
+        coupling: c
+            .knee_coupling()
             .map_err(|e| CoreError::Model(e.to_string()))?,
         config: c.clone(),
         limits: s.node.limits,
@@ -291,7 +291,9 @@ impl Core {
         now: Instant,
     ) -> Vec<(ModelError, JointState, Option<TFMessage>)> {
         let p = &msg.pose;
-        let arrival = Arrival {
+        let pose = TrackedPose {
+            stamp_ns: msg.header.stamp.to_nanos(),
+            frame_id: msg.header.frame_id.clone(),
             position: [p.position.x, p.position.y, p.position.z],
             orientation: [
                 p.orientation.x,
@@ -299,17 +301,11 @@ impl Core {
                 p.orientation.z,
                 p.orientation.w,
             ],
-            frame_id: msg.header.frame_id.clone(),
-            at: now,
+            tag: now,
         };
         self.samples.clear();
-        self.tracking.push(
-            body,
-            msg.header.stamp.to_nanos(),
-            arrival,
-            &self.measurer,
-            &mut self.samples,
-        );
+        self.tracking
+            .push(body, pose, &self.measurer, &mut self.samples);
         self.samples
             .iter()
             .map(|s| {

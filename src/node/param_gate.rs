@@ -215,24 +215,27 @@ impl ParamGate {
         Ok(Some(Applied { settings, changed }))
     }
 
-    /// `SetParameters`: each parameter its own request, in order.
+    /// `SetParameters`: each parameter its own request, in order. A name given twice
+    /// refuses the whole request: which value was meant cannot be known.
     pub fn set(
         &mut self,
         request: Vec<raw::Parameter>,
     ) -> (Vec<raw::SetParametersResult>, Option<Applied>) {
+        if let Some(dup) = request
+            .iter()
+            .enumerate()
+            .find(|(i, p)| request[..*i].iter().any(|q| q.name == p.name))
+        {
+            let why = format!("{}: named twice in one request (refused whole)", dup.1.name);
+            return (
+                request.iter().map(|_| result(Err(why.clone()))).collect(),
+                None,
+            );
+        }
         let mut results = Vec::with_capacity(request.len());
         let mut last: Option<Applied> = None;
-        for (i, p) in request.iter().enumerate() {
-            // A name repeated in one SetParameters is refused at its repeats: the caller
-            // cannot know which of the values would win.
-            if request[..i].iter().any(|q| q.name == p.name) {
-                results.push(result(Err(format!(
-                    "{}: named twice in one request",
-                    p.name
-                ))));
-                continue;
-            }
-            match self.judge(vec![p.clone()]) {
+        for p in request {
+            match self.judge(vec![p]) {
                 Ok(applied) => {
                     if let Some(a) = applied {
                         let mut changed = last.map(|l| l.changed).unwrap_or_default();
@@ -290,9 +293,17 @@ mod tests {
         let slide = ParameterValue::DoubleArray(vec![0.0, 0.01, 0.014, 0.02]);
         let (r, a) = g.set(vec![p("coupling.flexion_knots", flex.clone())]);
         assert!(!r[0].successful && a.is_none(), "{r:?}");
+        let zeros = ParameterValue::DoubleArray(vec![0.0; 4]);
+        let (r, _) = g.set_atomically(vec![
+            p("coupling.flexion_knots", flex.clone()),
+            p("coupling.sliding_knots", slide.clone()),
+        ]);
+        assert!(r.reason.contains("coupling.medial_knots"), "{r:?}");
         let (r, a) = g.set_atomically(vec![
             p("coupling.flexion_knots", flex),
             p("coupling.sliding_knots", slide),
+            p("coupling.medial_knots", zeros.clone()),
+            p("coupling.gap_knots", zeros),
         ]);
         assert!(r.successful, "{r:?}");
         let a = a.unwrap();
@@ -300,7 +311,7 @@ mod tests {
             a.settings.config.coupling.flexion_knots,
             [0.0, 1.0, 1.5, 2.0]
         );
-        assert_eq!(a.changed.len(), 2);
+        assert_eq!(a.changed.len(), 4);
     }
 
     #[test]
@@ -325,6 +336,15 @@ mod tests {
     fn a_name_twice_is_refused_whole() {
         let mut g = gate();
         let before = g.current().clone();
+        let (r, a) = g.set(vec![
+            p("max_foot_step", d(0.03)),
+            p("max_foot_step", d(0.04)),
+        ]);
+        assert!(
+            a.is_none()
+                && r.iter()
+                    .all(|r| !r.successful && r.reason.contains("twice"))
+        );
         let (r, _) = g.set_atomically(vec![
             p("patient.femur_length", d(0.5)),
             p("patient.femur_length", d(-1.0)),

@@ -28,7 +28,7 @@ use crate::measure::Body;
 use crate::params::{self, NodeId, ParamError, Params, Settings};
 
 /// Depth of the command subscriptions and the foot-target publisher: a burst of 1,000
-/// commands is answered in full (the benchmark), at no cost when quiet.
+/// commands is answered in full (the burst benchmark), at no cost when quiet.
 pub const COMMAND_DEPTH: usize = 1000;
 /// Depth of tracking subscriptions (best-effort) and of the measurement outputs: 100 ms
 /// of a 1 kHz tracker.

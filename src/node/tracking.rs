@@ -1,7 +1,7 @@
-//! The live tracking state, without ROS: the same [`Pairer`] and [`Measurer`] as the
-//! offline replay (so a bag played in real time gives the replay's samples), plus what
-//! only a live stream has: arrival times, staleness, and the latest pelvis pose for the
-//! foot targets' frame.
+//! The live tracking state, without ROS: the one measurement pipeline of
+//! [`crate::measure::Sampler`] (the offline replay's, so a bag played in real time gives
+//! the replay's samples), plus what only a live stream has: arrival times, staleness, and
+//! the latest pelvis pose for foot targets in the tracker's frame.
 //!
 //! Staleness is judged by arrival time (a monotonic clock), not header stamps: a bag
 //! played back keeps its recorded stamps, and the tracker's clock need not be ours.
@@ -10,28 +10,10 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 
-use crate::measure::{Body, Measurement, Measurer, Pairer, RigidPose, SkipReason};
+use crate::measure::{Body, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose};
 
-/// One pose as it arrived, validated only when paired (as the replay does).
-#[derive(Debug, Clone)]
-pub struct Arrival {
-    pub position: [f64; 3],
-    pub orientation: [f64; 4],
-    pub frame_id: String,
-    pub at: Instant,
-}
-
-/// A measured sample, ready to publish.
-#[derive(Debug, Clone)]
-pub struct Sample {
-    /// The pelvis pose's header stamp (ns).
-    pub stamp_ns: i64,
-    /// The pelvis pose's frame (the tracking frame).
-    pub frame_id: String,
-    /// The sample's pelvis body pose (for the tracking frame -> W transform).
-    pub pelvis: RigidPose,
-    pub measurement: Measurement,
-}
+/// A measured sample, ready to publish (its tags are the poses' arrival times).
+pub type Sample = crate::measure::Sample<Instant>;
 
 /// Counters for diagnostics.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -50,8 +32,7 @@ pub struct TrackingCounts {
 #[derive(Debug)]
 pub struct TrackingState {
     timeout: Duration,
-    tolerance_s: f64,
-    pairer: Pairer<Arrival>,
+    sampler: Sampler<Instant>,
     last_arrival: [Option<Instant>; 3],
     last_stamp: [Option<i64>; 3],
     newest_stamp: Option<i64>,
@@ -61,7 +42,7 @@ pub struct TrackingState {
     /// The last event was a refused pose or sample (cleared by the next good sample).
     pub last_invalid: bool,
     pub counts: TrackingCounts,
-    paired: Vec<crate::measure::Paired<Arrival>>,
+    outcomes: Vec<Outcome<Instant>>,
     skipped: Vec<SkipReason>,
 }
 
@@ -69,8 +50,7 @@ impl TrackingState {
     pub fn new(pairing_tolerance_s: f64, timeout_s: f64) -> Self {
         Self {
             timeout: Duration::from_secs_f64(timeout_s.max(0.0)),
-            tolerance_s: pairing_tolerance_s,
-            pairer: Pairer::new(pairing_tolerance_s),
+            sampler: Sampler::new(pairing_tolerance_s),
             last_arrival: [None; 3],
             last_stamp: [None; 3],
             newest_stamp: None,
@@ -79,7 +59,7 @@ impl TrackingState {
             was_stale: true,
             last_invalid: false,
             counts: TrackingCounts::default(),
-            paired: Vec::new(),
+            outcomes: Vec::new(),
             skipped: Vec::new(),
         }
     }
@@ -87,9 +67,8 @@ impl TrackingState {
     /// New parameters: pairing restarts (queued poses were paired under the old rule).
     pub fn reconfigure(&mut self, pairing_tolerance_s: f64, timeout_s: f64) {
         self.timeout = Duration::from_secs_f64(timeout_s.max(0.0));
-        if pairing_tolerance_s != self.tolerance_s {
-            self.tolerance_s = pairing_tolerance_s;
-            self.pairer = Pairer::new(pairing_tolerance_s);
+        if pairing_tolerance_s != self.sampler.tolerance() {
+            self.sampler = Sampler::new(pairing_tolerance_s);
             self.last_stamp = [None; 3];
         }
     }
@@ -134,7 +113,7 @@ impl TrackingState {
         if !self.is_stale(now) {
             let oldest = self.last_arrival.iter().flatten().min()?;
             Some(*oldest + self.timeout + Duration::from_micros(1))
-        } else if self.pairer.pending() > 0 {
+        } else if self.sampler.pending() > 0 {
             Some(now + self.timeout.max(Duration::from_millis(1)))
         } else {
             None
@@ -150,7 +129,7 @@ impl TrackingState {
         if stale {
             if let Some(newest) = self.newest_stamp {
                 let horizon = newest.saturating_sub(self.timeout.as_nanos() as i64);
-                self.pairer.drop_older_than(horizon, &mut self.skipped);
+                self.sampler.drop_older_than(horizon, &mut self.skipped);
                 self.tally();
             }
         }
@@ -173,23 +152,24 @@ impl TrackingState {
         }
     }
 
-    /// One pose arrived. Returns the samples it completed (usually zero or one).
+    /// One pose arrived at `at`. The samples it completed go to `out` (usually zero or
+    /// one).
     pub fn push(
         &mut self,
         body: Body,
-        stamp_ns: i64,
-        arrival: Arrival,
+        pose: TrackedPose<Instant>,
         measurer: &Measurer,
         out: &mut Vec<Sample>,
     ) {
         let b = body as usize;
-        let now = arrival.at;
+        let now = pose.tag;
+        let stamp_ns = pose.stamp_ns;
         // A tracker (or a bag player) that restarts after a pause starts its stamps
         // again: pairing restarts with it instead of refusing every pose as out of order.
         if !self.fresh(self.last_arrival[b], now)
             && self.last_stamp[b].is_some_and(|s| stamp_ns <= s)
         {
-            self.pairer = Pairer::new(self.tolerance_s);
+            self.sampler.reset();
             self.last_stamp = [None; 3];
             self.newest_stamp = None;
         }
@@ -197,47 +177,38 @@ impl TrackingState {
         self.last_stamp[b] = Some(stamp_ns);
         self.newest_stamp = Some(self.newest_stamp.map_or(stamp_ns, |n| n.max(stamp_ns)));
         if body == Body::Pelvis {
-            match RigidPose::from_parts("pelvis", arrival.position, arrival.orientation) {
-                Ok(p) => self.pelvis = Some((p, arrival.frame_id.clone(), now)),
+            match RigidPose::from_parts("pelvis", pose.position, pose.orientation) {
+                Ok(p) => self.pelvis = Some((p, pose.frame_id.clone(), now)),
                 Err(_) => self.pelvis = None,
             }
         }
-        self.pairer
-            .push(body, stamp_ns, arrival, &mut self.paired, &mut self.skipped);
+        let timeout = self.timeout;
+        let fresh = |tags: &[Instant; 3]| {
+            tags.iter()
+                .all(|t| now.saturating_duration_since(*t) <= timeout)
+        };
+        self.sampler.push(
+            body,
+            pose,
+            measurer,
+            fresh,
+            &mut self.outcomes,
+            &mut self.skipped,
+        );
         self.tally();
-        let paired = std::mem::take(&mut self.paired);
-        for p in paired {
-            let [pelvis, femur, tibia] = &p.items;
-            if [pelvis, femur, tibia]
-                .iter()
-                .any(|a| !self.fresh(Some(a.at), now))
-            {
-                self.counts.stale_samples += 1;
-                continue;
-            }
-            let get =
-                |b: Body, a: &Arrival| RigidPose::from_parts(b.name(), a.position, a.orientation);
-            let result = get(Body::Pelvis, pelvis).and_then(|pp| {
-                let f = get(Body::Femur, femur)?;
-                let t = get(Body::Tibia, tibia)?;
-                measurer.measure(&pp, &f, &t).map(|m| (pp, m))
-            });
-            match result {
-                Ok((pelvis_pose, m)) => {
+        for o in self.outcomes.drain(..) {
+            match o {
+                Outcome::Measured(s) => {
                     self.counts.measured += 1;
                     self.last_invalid = false;
-                    self.measured_foot_w = Some((m.foot_measured_w, now));
-                    out.push(Sample {
-                        stamp_ns: p.stamp_ns,
-                        frame_id: pelvis.frame_id.clone(),
-                        pelvis: pelvis_pose,
-                        measurement: m,
-                    });
+                    self.measured_foot_w = Some((s.measurement.foot_measured_w, now));
+                    out.push(*s);
                 }
-                Err(e) => {
+                Outcome::Filtered => self.counts.stale_samples += 1,
+                Outcome::Invalid(why) => {
                     self.counts.rejected += 1;
                     self.last_invalid = true;
-                    self.counts.last_rejection = e.to_string();
+                    self.counts.last_rejection = why;
                 }
             }
         }
@@ -249,21 +220,26 @@ mod tests {
     use super::*;
     use crate::config::LegConfig;
 
-    fn arrival(at: Instant, z: f64) -> Arrival {
-        Arrival {
+    fn arrival(at: Instant, z: f64) -> (f64, Instant) {
+        (z, at)
+    }
+
+    fn posed(stamp: i64, (z, at): (f64, Instant)) -> TrackedPose<Instant> {
+        TrackedPose {
+            stamp_ns: stamp,
+            frame_id: "tracker".into(),
             position: [0.0, 0.0, z],
             orientation: [0.0, 0.0, 0.0, 1.0],
-            frame_id: "tracker".into(),
-            at,
+            tag: at,
         }
     }
 
     /// The default calibration puts each body frame on its segment at the straight leg.
     fn push_sample(s: &mut TrackingState, m: &Measurer, stamp: i64, at: Instant) -> Vec<Sample> {
         let mut out = Vec::new();
-        s.push(Body::Pelvis, stamp, arrival(at, 0.0), m, &mut out);
-        s.push(Body::Femur, stamp, arrival(at, 0.0), m, &mut out);
-        s.push(Body::Tibia, stamp, arrival(at, -0.453), m, &mut out);
+        s.push(Body::Pelvis, posed(stamp, arrival(at, 0.0)), m, &mut out);
+        s.push(Body::Femur, posed(stamp, arrival(at, 0.0)), m, &mut out);
+        s.push(Body::Tibia, posed(stamp, arrival(at, -0.453)), m, &mut out);
         out
     }
 
@@ -300,13 +276,13 @@ mod tests {
         assert_eq!(s.next_check(t0), None);
         // A lone pelvis pose waits for partners: while stale, check again to drop it.
         let mut out = Vec::new();
-        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
+        s.push(Body::Pelvis, posed(1, arrival(t0, 0.0)), &m, &mut out);
         assert_eq!(s.next_check(t0), Some(t0 + Duration::from_millis(50)));
         // All three fresh, the pelvis 10 ms older than the others: it goes stale first,
         // just after 50 ms, and at that instant (not a microsecond before) tick says so.
         let t1 = t0 + Duration::from_millis(10);
-        s.push(Body::Femur, 1, arrival(t1, 0.0), &m, &mut out);
-        s.push(Body::Tibia, 1, arrival(t1, -0.453), &m, &mut out);
+        s.push(Body::Femur, posed(1, arrival(t1, 0.0)), &m, &mut out);
+        s.push(Body::Tibia, posed(1, arrival(t1, -0.453)), &m, &mut out);
         assert_eq!(s.tick(t1), Some(false));
         let due = s.next_check(t1).unwrap();
         assert_eq!(
@@ -323,11 +299,11 @@ mod tests {
         let mut s = TrackingState::new(0.002, 0.05);
         let t0 = Instant::now();
         let mut out = Vec::new();
-        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
-        let mut bad = arrival(t0, 0.0);
+        s.push(Body::Pelvis, posed(1, arrival(t0, 0.0)), &m, &mut out);
+        let mut bad = posed(1, arrival(t0, 0.0));
         bad.orientation = [0.0, 0.0, 0.0, 1.2];
-        s.push(Body::Femur, 1, bad, &m, &mut out);
-        s.push(Body::Tibia, 1, arrival(t0, -0.453), &m, &mut out);
+        s.push(Body::Femur, bad, &m, &mut out);
+        s.push(Body::Tibia, posed(1, arrival(t0, -0.453)), &m, &mut out);
         assert!(out.is_empty());
         assert_eq!(s.counts.rejected, 1);
         assert!(s.counts.last_rejection.contains("femur"));
@@ -341,9 +317,9 @@ mod tests {
         let t0 = Instant::now();
         let late = t0 + Duration::from_millis(100);
         let mut out = Vec::new();
-        s.push(Body::Pelvis, 1, arrival(t0, 0.0), &m, &mut out);
-        s.push(Body::Femur, 1, arrival(late, 0.0), &m, &mut out);
-        s.push(Body::Tibia, 1, arrival(late, -0.453), &m, &mut out);
+        s.push(Body::Pelvis, posed(1, arrival(t0, 0.0)), &m, &mut out);
+        s.push(Body::Femur, posed(1, arrival(late, 0.0)), &m, &mut out);
+        s.push(Body::Tibia, posed(1, arrival(late, -0.453)), &m, &mut out);
         assert!(out.is_empty());
         assert_eq!(s.counts.stale_samples, 1);
     }

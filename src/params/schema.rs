@@ -209,7 +209,7 @@ impl Spec {
             if x.is_finite() && min <= x && x <= max {
                 Ok(())
             } else {
-                Err(format!("{x} is outside [{min}, {max}]{unit}"))
+                Err(format!("{} is outside [{min}, {max}]{unit}", number(x)))
             }
         };
         match (&self.kind, v) {
@@ -241,6 +241,15 @@ impl Spec {
             }
             _ => Ok(()),
         }
+    }
+}
+
+/// A number as a reason shows it: 1e300, not three hundred digits.
+fn number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
 
@@ -503,8 +512,11 @@ fn rows() -> Vec<Row> {
         row("uncertainty.k_xz", d(0.0, 0.005), "m", Value::Double(0.00056), "Knee x-z translation error", M, false, double!(config.uncertainty.k_xz)),
         row("uncertainty.k_ts_max", d(0.0, 0.05), "m", Value::Double(0.021), "Maximum tibial sliding", M, false, double!(config.uncertainty.k_ts_max)),
         row("coupling.flexion_knots", Kind::Doubles { len: None, min: -PI, max: PI }, "rad", Value::Doubles(vec![0.0, 86.6f64.to_radians(), 120f64.to_radians()]), "Knee flexion at the knots of the sliding curve, strictly increasing", Model, false, doubles!(config.coupling.flexion_knots)),
-        row("coupling.sliding_knots", Kind::Doubles { len: None, min: -0.05, max: 0.05 }, "m", Value::Doubles(vec![0.0, 0.0145, 0.021]), "Knee sliding at the knots: a monotone cubic of flexion, flat outside the knots", Model, false, doubles!(config.coupling.sliding_knots)),
-        row("coupling.apply_to_commands", Kind::Bool, "", Value::Bool(false), "Replace a command's knee_sliding by the sliding curve at its knee_flexion", Node, false, boolean!(node.apply_coupling_to_commands)),
+        row("coupling.sliding_knots", Kind::Doubles { len: None, min: -0.05, max: 0.05 }, "m", Value::Doubles(vec![0.0, 0.0145, 0.021]), "Knee sliding (anterior tibial translation) at the flexion knots: a shape-preserving cubic of flexion, flat outside the knots", Model, false, doubles!(config.coupling.sliding_knots)),
+        row("coupling.medial_knots", Kind::Doubles { len: None, min: -0.02, max: 0.02 }, "m", Value::Doubles(vec![0.0, 0.0, 0.0]), "Medial tibial translation at the flexion knots (same curve kind)", Model, false, doubles!(config.coupling.medial_knots)),
+        row("coupling.gap_knots", Kind::Doubles { len: None, min: -0.02, max: 0.02 }, "m", Value::Doubles(vec![0.0, 0.0, 0.0]), "Knee distraction at the flexion knots (same curve kind)", Model, false, doubles!(config.coupling.gap_knots)),
+        row("coupling.apply_to_commands", Kind::Bool, "", Value::Bool(false), "Replace a command's knee_sliding, knee_medial and knee_gap by the coupling curves at its knee_flexion", Node, false, boolean!(node.apply_coupling_to_commands)),
+        row("coupling.learn", Kind::Bool, "", Value::Bool(false), "Learn the patient's hip centre and knee curves from every tracking sample (published on leg/knee_calibration; model_error's coupled error uses the learned curves; ~/apply_calibration applies them)", Node, false, boolean!(node.learn)),
         row("tracking.pelvis_topic", Kind::String(Text::Topic), "", s("tracking/pelvis"), "Pelvis rigid body (geometry_msgs/msg/PoseStamped)", M, true, text!(config.tracking.pelvis_topic)),
         row("tracking.femur_topic", Kind::String(Text::Topic), "", s("tracking/femur"), "Femur rigid body (geometry_msgs/msg/PoseStamped)", M, true, text!(config.tracking.femur_topic)),
         row("tracking.tibia_topic", Kind::String(Text::Topic), "", s("tracking/tibia"), "Tibia rigid body (geometry_msgs/msg/PoseStamped)", M, true, text!(config.tracking.tibia_topic)),
@@ -522,6 +534,7 @@ fn rows() -> Vec<Row> {
         topic("topics.desired_joint_states", "leg/desired_joint_states", "Commands by canonical joint name (sensor_msgs/msg/JointState)"),
         topic("topics.foot_target", "leg/foot_target", "Foot targets (geometry_msgs/msg/PoseStamped)"),
         topic("topics.model_error", "leg/model_error", "Model versus measured (leg_msgs/msg/ModelError)"),
+        topic("topics.knee_calibration", "leg/knee_calibration", "What the node learns of the patient's knee (leg_msgs/msg/KneeCalibration, transient local)"),
         topic("topics.joint_states", "leg/joint_states", "Measured joints, URDF names (sensor_msgs/msg/JointState)"),
         topic("topics.robot_description", "robot_description", "The URDF (std_msgs/msg/String, transient local)"),
         topic("topics.diagnostics", "/diagnostics", "Status (diagnostic_msgs/msg/DiagnosticArray)"),
@@ -530,7 +543,11 @@ fn rows() -> Vec<Row> {
         row("use_sim_time", Kind::BoolOnly(false), "", Value::Bool(false), "Accepted as false only: the node runs on no ROS clock", Node, true, Access::None),
     ];
     // Topic fields: their access needs the field, which `topic` cannot take as a closure.
-    let topic_access: [(&str, Access); 9] = [
+    let topic_access: [(&str, Access); 10] = [
+        (
+            "topics.knee_calibration",
+            text!(node.topics.knee_calibration),
+        ),
         (
             "topics.desired_joint_angles",
             text!(node.topics.desired_joint_angles),

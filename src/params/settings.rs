@@ -50,6 +50,7 @@ pub struct Topics {
     pub diagnostics: String,
     pub tf: String,
     pub tf_static: String,
+    pub knee_calibration: String,
 }
 
 /// The limits between consecutive published foot targets, in the published frame.
@@ -75,8 +76,10 @@ pub struct NodeParams {
     pub limits: MotionLimits,
     /// s: a body whose last pose arrived longer ago than this is stale.
     pub tracking_timeout: f64,
-    /// Replace the commanded knee_sliding by the coupled s(knee_flexion).
+    /// Replace the commanded knee translations by the coupling curves of knee_flexion.
     pub apply_coupling_to_commands: bool,
+    /// Learn the patient's hip centre and knee curves from tracking.
+    pub learn: bool,
     /// s between periodic /diagnostics messages.
     pub diagnostics_period: f64,
 }

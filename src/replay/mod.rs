@@ -10,7 +10,9 @@ use std::collections::BTreeMap;
 
 use crate::bag::TimedPose;
 use crate::config::LegConfig;
-use crate::measure::{Body, Measurement, Measurer, Pairer, RigidPose, SkipReason};
+use crate::measure::{
+    Body, Measurement, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose,
+};
 
 /// One paired, measured sample.
 #[derive(Debug, Clone, Copy)]
@@ -19,6 +21,9 @@ pub struct Row {
     pub t: f64,
     /// Header stamp of the pelvis pose, ns: the sample's identity across replays.
     pub stamp_ns: i64,
+    /// The pelvis and femur bodies' poses (what a functional hip-centre fit needs).
+    pub pelvis: RigidPose,
+    pub femur: RigidPose,
     pub m: Measurement,
 }
 
@@ -49,9 +54,9 @@ pub fn run(
         messages: [streams[0].len(), streams[1].len(), streams[2].len()],
         ..Counts::default()
     };
-    let mut pairer: Pairer<usize> = Pairer::new(config.tracking.pairing_tolerance);
+    let mut sampler: Sampler<u64> = Sampler::new(config.tracking.pairing_tolerance);
     let mut rows = Vec::with_capacity(streams[0].len());
-    let (mut paired, mut skipped) = (Vec::new(), Vec::new());
+    let (mut outcomes, mut skipped) = (Vec::new(), Vec::new());
     let mut next = [0usize; 3];
     let total: usize = counts.messages.iter().sum();
     let mut consumed = 0;
@@ -62,11 +67,18 @@ pub fn run(
             .min_by_key(|b| streams[*b][next[*b]].log_time_ns);
         let Some(b) = pick else { break };
         let pose = &streams[b][next[b]];
-        pairer.push(
+        sampler.push(
             Body::ALL[b],
-            pose.stamp_ns,
-            next[b],
-            &mut paired,
+            TrackedPose {
+                stamp_ns: pose.stamp_ns,
+                frame_id: pose.frame_id.clone(),
+                position: pose.position,
+                orientation: pose.orientation,
+                tag: pose.log_time_ns,
+            },
+            measurer,
+            |_| true,
+            &mut outcomes,
             &mut skipped,
         );
         next[b] += 1;
@@ -74,29 +86,22 @@ pub fn run(
         if consumed % 4096 == 0 || consumed == total {
             progress(consumed);
         }
-        for p in paired.drain(..) {
-            let [i, j, k] = p.items;
-            let get = |body: usize, idx: usize| {
-                let s = &streams[body][idx];
-                RigidPose::from_parts(Body::ALL[body].name(), s.position, s.orientation)
-            };
-            let result = get(0, i).and_then(|pelvis| {
-                let femur = get(1, j)?;
-                let tibia = get(2, k)?;
-                measurer.measure(&pelvis, &femur, &tibia)
-            });
-            match result {
-                Ok(m) => rows.push(Row {
-                    t: streams[0][i].log_time_ns as f64 * 1e-9,
-                    stamp_ns: p.stamp_ns,
-                    m,
+        for o in outcomes.drain(..) {
+            match o {
+                Outcome::Measured(s) => rows.push(Row {
+                    t: s.tags[0] as f64 * 1e-9,
+                    stamp_ns: s.stamp_ns,
+                    pelvis: s.pelvis,
+                    femur: s.femur,
+                    m: s.measurement,
                 }),
-                Err(e) => *counts.invalid.entry(e.to_string()).or_default() += 1,
+                Outcome::Invalid(why) => *counts.invalid.entry(why).or_default() += 1,
+                Outcome::Filtered => {}
             }
         }
         tally(&mut counts, skipped.drain(..));
     }
-    pairer.finish(&mut skipped);
+    sampler.finish(&mut skipped);
     tally(&mut counts, skipped.drain(..));
     Replay { rows, counts }
 }

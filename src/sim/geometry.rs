@@ -1,5 +1,5 @@
 //! The ground-truth leg, built from elementary rotations (SPEC "Units and frames", the
-//! simulator section of the issue), deliberately without the DH model so a simulated
+//! simulator's brief), deliberately without the DH model so a simulated
 //! session checks the model instead of echoing it. Trigonometry goes through `libm` so
 //! seeded sessions are bit-identical across platforms.
 

@@ -1,0 +1,31 @@
+# The patient's own knee and hip centre as the node is learning them from tracking
+# (coupling.learn). Published at most once a second, reliable and transient local, so a
+# late subscriber gets the latest. Apply it with the ~/apply_calibration service.
+
+# stamp: when the estimate was made; frame_id: empty (knots are joint values).
+std_msgs/Header header
+
+uint64 samples                       # tracking samples the estimate is made of
+
+# The knee translations as curves of knee flexion, on one knot grid (shape-preserving
+# cubics, flat outside the knots), as coupling.* parameters take them.
+float64[] flexion_knots              # rad
+float64[] sliding_knots              # m, anterior tibial translation
+float64[] medial_knots               # m, medial tibial translation
+float64[] gap_knots                  # m, distraction
+uint64[] knot_samples                # samples nearest each knot
+bool[] prior_only                    # true where no sample is near: the knot keeps the configured curve
+float64 flexion_covered_min          # rad
+float64 flexion_covered_max          # rad
+float64 sliding_rms                  # m, RMS residual of the fitted sliding
+float64 medial_rms                   # m
+float64 gap_rms                      # m
+
+# The hip centre by SCoRE, in the pelvis body's frame (calibration.pelvis.hip_center).
+bool hip_center_valid                # false while the hip motion cannot determine it
+geometry_msgs/Point hip_center       # m
+float64 hip_rms_residual             # m
+float64 hip_range_of_motion          # rad
+
+# Empty when ~/apply_calibration would be accepted; else what is missing.
+string status
