@@ -5,6 +5,7 @@
 //! URDF from the same DH table so other tools see exactly the chain the model computes.
 
 pub mod bag;
+pub mod calibrate;
 pub mod cli;
 pub mod config;
 pub mod measure;

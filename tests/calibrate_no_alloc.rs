@@ -1,0 +1,77 @@
+//! The calibration estimators allocate nothing per sample (and the hip estimate nothing at
+//! all): a counting allocator watches this thread while they take 10,000 samples. Their
+//! memory is their fixed size.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use leg_dh::calibrate::HipCentre;
+use leg_dh::measure::RigidPose;
+use nalgebra::{Rotation3, Vector3};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+#[test]
+fn hip_centre_updates_and_estimate_do_not_allocate() {
+    let in_pelvis = Vector3::new(0.03, -0.08, 0.12);
+    let in_femur = Vector3::new(-0.05, 0.02, 0.2);
+    let mut hip = HipCentre::new();
+    let before = allocations();
+    let start = std::time::Instant::now();
+    for i in 0..10_000 {
+        let t = i as f64 * 0.01;
+        let r_p = Rotation3::new(Vector3::new(0.02 * t.sin(), 0.01, 0.5));
+        let t_p = Vector3::new(1.2, -0.8, 1.7 + 0.003 * t.cos());
+        let r_f = r_p * Rotation3::new(Vector3::new(0.5 * t.sin(), 0.2 * (0.7 * t).cos(), 0.3));
+        let t_f = r_p * in_pelvis + t_p - r_f * in_femur;
+        hip.update(
+            &RigidPose {
+                rotation: r_p.into_inner(),
+                position: t_p,
+            },
+            &RigidPose {
+                rotation: r_f.into_inner(),
+                position: t_f,
+            },
+        );
+    }
+    let elapsed = start.elapsed();
+    let estimate = hip.estimate();
+    let after = allocations();
+    eprintln!(
+        "hip: {:.0} ns per sample (with pose set-up)",
+        elapsed.as_nanos() as f64 / 1e4
+    );
+    let estimate = estimate.unwrap();
+    assert!((estimate.in_pelvis - in_pelvis).norm() < 1e-9);
+    // The counter does see this thread's allocations.
+    let boxed = std::hint::black_box(Box::new(estimate.rms_residual));
+    assert!(allocations() > after && boxed.is_finite());
+    assert_eq!(
+        after - before,
+        0,
+        "allocations in 10,000 hip updates and an estimate"
+    );
+    assert!(std::mem::size_of::<HipCentre>() < 512);
+}
