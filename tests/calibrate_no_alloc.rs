@@ -5,7 +5,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use leg_dh::calibrate::HipCentre;
+use leg_dh::calibrate::{HipCentre, KneeCurves, MAX_KNOTS};
 use leg_dh::measure::RigidPose;
 use nalgebra::{Rotation3, Vector3};
 
@@ -74,4 +74,29 @@ fn hip_centre_updates_and_estimate_do_not_allocate() {
         "allocations in 10,000 hip updates and an estimate"
     );
     assert!(std::mem::size_of::<HipCentre>() < 512);
+}
+
+#[test]
+fn knee_curve_updates_do_not_allocate() {
+    let knots: Vec<f64> = (0..15)
+        .map(|k| (-5.0 + 10.0 * k as f64).to_radians())
+        .collect();
+    let prior = vec![0.0; knots.len()];
+    let mut curves = KneeCurves::new(&knots, [&prior, &prior, &prior]).unwrap();
+    let before = allocations();
+    let start = std::time::Instant::now();
+    for i in 0..10_000 {
+        // Beyond both ends too, and a rejected sample now and then.
+        let f = -0.2 + 2.8 * (i as f64 * 0.37).sin().abs();
+        let gap = if i % 1000 == 0 { f64::NAN } else { 0.001 };
+        curves.update(f, [0.01 * f, 0.0005, gap]);
+    }
+    let elapsed = start.elapsed();
+    let after = allocations();
+    eprintln!("knee: {:.0} ns per sample", elapsed.as_nanos() as f64 / 1e4);
+    assert_eq!(after - before, 0, "allocations in 10,000 knee updates");
+    assert_eq!((curves.samples(), curves.rejected()), (9_990, 10));
+    assert!(curves.estimate().rms[1] < 1e-6);
+    // Fixed arrays for at most MAX_KNOTS knots: normal matrix, priors, sums, counts.
+    assert!(std::mem::size_of::<KneeCurves>() < 16 * 8 * MAX_KNOTS);
 }

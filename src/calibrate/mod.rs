@@ -11,9 +11,15 @@
 //!   is small, unbiased and the same in every direction. The pelvis may move. The motion
 //!   must turn the femur about at least two axes, or the centre is undetermined along the
 //!   single axis; [`HipCentre::estimate`] refuses such motion rather than guess.
+//! - [`KneeCurves`] assumes each knee translation (sliding, medial, gap) is a function of
+//!   knee flexion alone, piecewise linear between the caller's knots and flat outside
+//!   them, and that the configured curve is a fair guess where no data fall: there the
+//!   fit returns it unchanged.
 
+mod knee;
 mod score;
 
+pub use knee::{KneeCurves, KneeEstimate, DEFAULT_PRIOR_WEIGHT, MAX_KNOTS};
 pub use score::{HipCentre, HipCriteria, HipEstimate};
 
 /// Why an estimate was refused or an estimator could not be set up. The message names
@@ -46,6 +52,27 @@ pub enum CalibrationError {
         1e3 * .std_error, 1e3 * .max
     )]
     PoorlyDetermined { std_error: f64, max: f64 },
+    #[error("knee knots: {got} given, need 2 to {max}")]
+    KnotCount { got: usize, max: usize },
+    #[error("knee knots must be finite and strictly increasing")]
+    KnotsNotIncreasing,
+    #[error("knee prior '{curve}': {got} values for {need} knots")]
+    PriorLength {
+        curve: &'static str,
+        got: usize,
+        need: usize,
+    },
+    #[error("knee prior '{curve}' is not finite")]
+    PriorNotFinite { curve: &'static str },
+    #[error("knee prior weight must be finite and > 0 (got {0})")]
+    PriorWeight(f64),
+    #[error("no knee flexion samples")]
+    NoFlexion,
+    #[error(
+        "flexion covered {}–{}° only (needs a span of ≥ {}°)",
+        deg(*.from), deg(*.to), deg(*.need)
+    )]
+    FlexionCoverage { from: f64, to: f64, need: f64 },
 }
 
 /// Radians as degrees for a message: one decimal, none when it is zero ("15", "4.2").
@@ -69,6 +96,15 @@ mod tests {
             need: 15f64.to_radians(),
         };
         assert_eq!(e.to_string(), "hip moved 4° (SCoRE needs ≥ 15°)");
+        let e = CalibrationError::FlexionCoverage {
+            from: 30f64.to_radians(),
+            to: 70.3f64.to_radians(),
+            need: 90f64.to_radians(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "flexion covered 30–70.3° only (needs a span of ≥ 90°)"
+        );
         assert_eq!(deg(-1e-9), "0");
     }
 }

@@ -1,0 +1,387 @@
+//! Knee translations (`knee_sliding`, `knee_medial`, `knee_gap`) as functions of knee
+//! flexion: knot values on the caller's flexion grid, fitted by regularised least
+//! squares with the configured curve as the prior.
+//!
+//! With hat (linear) basis functions `φ_k` on the knots, `y(θ) = Σ y_k φ_k(θ)`, held flat
+//! outside the knots as the model's curve is. The fit minimises, per curve,
+//!
+//! `Σ_i (y(θ_i) − s_i)² + λ Σ_k (y_k − p_k)²`,
+//!
+//! `p_k` the prior at knot `k`, `λ` the prior weight in samples (a prior value counts as
+//! `λ` samples sitting on its knot). It is solved for `δ = y − p` against the data minus
+//! the prior's own interpolant, so the penalty is a ridge `λ|δ|²`: a knot that no sample
+//! touches has a row `λ δ_k = 0` and gets the prior back exactly, bit for bit, whatever
+//! `λ`. Elsewhere `λ` shifts a knot by about `λ/(Σφ_k² + λ)` of its distance from the
+//! prior ([`DEFAULT_PRIOR_WEIGHT`]), and it keeps the system positive definite where the
+//! data alone leave a direction free (all samples at one flexion, say). Each sample
+//! touches two knots, so the normal matrix is tridiagonal; the three curves share it and
+//! differ only in their right-hand sides.
+//!
+//! The model evaluates the fitted knots with a shape-preserving cubic (PCHIP,
+//! [`crate::model::SlidingCurve`]), not the hat basis the fit assumes. For knots every
+//! `h` = 10° that costs little. A smooth curve `f` differs from its linear interpolant by
+//! at most `h²|f''|/8`, and the least-squares knot values sit `h²f''/12` from `f` (the
+//! L2 projection of a quadratic on a uniform grid); PCHIP through the same knots is as
+//! close to `f` as the linear interpolant or closer, to first order. The sliding, ~27 mm
+//! over 120° like `a·θ²`, has `f''` = 2·0.027/(2.09 rad)² = 0.0123 m/rad²: `h²f''/8` =
+//! 0.047 mm and `h²f''/12` = 0.031 mm, so the curve the model evaluates is within about
+//! 0.08 mm of the one the fit describes (a test measures 0.042 mm, and 0.031 mm for the
+//! hat basis itself), a fraction of the 0.5 mm the calibration is for.
+
+use super::CalibrationError;
+
+/// Most knots a fit takes: every 5° across −5°…150° fits.
+pub const MAX_KNOTS: usize = 32;
+
+/// Prior weight λ, in samples per knot: small, because the hat basis never extrapolates
+/// past a touched knot and untouched knots keep the prior whatever λ. One sweep at
+/// 120 Hz puts ~50 samples in each 10° interval (Σφ² ≈ 30 per knot), so λ shifts a fitted
+/// knot by 0.03 % of its distance from the prior; only a knot that a sample or two barely
+/// reach stays near the prior.
+pub const DEFAULT_PRIOR_WEIGHT: f64 = 0.01;
+
+/// Names of the three curves, in the order of every `[_; 3]` here.
+const CURVES: [&str; 3] = ["knee_sliding", "knee_medial", "knee_gap"];
+
+/// Accumulated normal equations of the three knee curves: constant size, O(1) per sample
+/// (a binary search over at most [`MAX_KNOTS`] knots), no allocation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KneeCurves {
+    len: usize,
+    knots: [f64; MAX_KNOTS],
+    prior: [[f64; MAX_KNOTS]; 3],
+    prior_weight: f64,
+    /// Σ φφᵀ: its diagonal and first off-diagonal (`off[k]` couples knots k and k+1).
+    diag: [f64; MAX_KNOTS],
+    off: [f64; MAX_KNOTS],
+    /// Per curve: Σ φ·(s − p(θ)) and Σ (s − p(θ))², `p(θ)` the prior's interpolant.
+    rhs: [[f64; MAX_KNOTS]; 3],
+    sq: [f64; 3],
+    per_knot: [u64; MAX_KNOTS],
+    per_interval: [u64; MAX_KNOTS],
+    below: u64,
+    above: u64,
+    samples: u64,
+    rejected: u64,
+    lo: f64,
+    hi: f64,
+}
+
+/// The fitted curves and how much data stands behind them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KneeEstimate {
+    /// Flexion knots (rad).
+    pub knots: Vec<f64>,
+    /// Fitted values at the knots (m): sliding, medial, gap.
+    pub curves: [Vec<f64>; 3],
+    /// The prior at the knots (m), same order.
+    pub prior: [Vec<f64>; 3],
+    /// Smallest and largest flexion sampled (rad); `None` without samples.
+    pub coverage: Option<(f64, f64)>,
+    pub samples: u64,
+    /// Samples ignored for a non-finite value.
+    pub rejected: u64,
+    /// Samples that weigh on each knot (inside its two neighbouring intervals, or beyond
+    /// an end knot).
+    pub per_knot_samples: Vec<u64>,
+    /// Samples in each interval `[knots[k], knots[k + 1]]`.
+    pub per_interval_samples: Vec<u64>,
+    /// Samples below the first knot and above the last (they weigh on the end knot).
+    pub outside: (u64, u64),
+    /// RMS of the data about the fitted curve (m), per curve; 0 without samples.
+    pub rms: [f64; 3],
+    /// Knots no sample touched: their values are the prior's, exactly.
+    pub prior_only: Vec<bool>,
+}
+
+impl KneeEstimate {
+    /// The covered flexion range, if it spans at least `min_span` (rad).
+    pub fn require_coverage(&self, min_span: f64) -> Result<(f64, f64), CalibrationError> {
+        let (from, to) = self.coverage.ok_or(CalibrationError::NoFlexion)?;
+        if to - from >= min_span {
+            Ok((from, to))
+        } else {
+            Err(CalibrationError::FlexionCoverage {
+                from,
+                to,
+                need: min_span,
+            })
+        }
+    }
+}
+
+impl KneeCurves {
+    /// Knots: 2 to [`MAX_KNOTS`] flexions (rad), finite and strictly increasing. `prior`:
+    /// the configured sliding, medial and gap curves at those knots (m).
+    pub fn new(knots: &[f64], prior: [&[f64]; 3]) -> Result<Self, CalibrationError> {
+        let len = knots.len();
+        if !(2..=MAX_KNOTS).contains(&len) {
+            return Err(CalibrationError::KnotCount {
+                got: len,
+                max: MAX_KNOTS,
+            });
+        }
+        if knots.iter().any(|v| !v.is_finite()) || knots.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(CalibrationError::KnotsNotIncreasing);
+        }
+        let mut curves = [[0.0; MAX_KNOTS]; 3];
+        for ((values, name), out) in prior.iter().zip(CURVES).zip(&mut curves) {
+            if values.len() != len {
+                return Err(CalibrationError::PriorLength {
+                    curve: name,
+                    got: values.len(),
+                    need: len,
+                });
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(CalibrationError::PriorNotFinite { curve: name });
+            }
+            out[..len].copy_from_slice(values);
+        }
+        let mut grid = [0.0; MAX_KNOTS];
+        grid[..len].copy_from_slice(knots);
+        Ok(Self {
+            len,
+            knots: grid,
+            prior: curves,
+            prior_weight: DEFAULT_PRIOR_WEIGHT,
+            diag: [0.0; MAX_KNOTS],
+            off: [0.0; MAX_KNOTS],
+            rhs: [[0.0; MAX_KNOTS]; 3],
+            sq: [0.0; 3],
+            per_knot: [0; MAX_KNOTS],
+            per_interval: [0; MAX_KNOTS],
+            below: 0,
+            above: 0,
+            samples: 0,
+            rejected: 0,
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+        })
+    }
+
+    /// The prior's weight λ in samples per knot (default [`DEFAULT_PRIOR_WEIGHT`]).
+    pub fn with_prior_weight(mut self, weight: f64) -> Result<Self, CalibrationError> {
+        if !(weight.is_finite() && weight > 0.0) {
+            return Err(CalibrationError::PriorWeight(weight));
+        }
+        self.prior_weight = weight;
+        Ok(self)
+    }
+
+    pub fn knots(&self) -> &[f64] {
+        &self.knots[..self.len]
+    }
+
+    pub fn prior_weight(&self) -> f64 {
+        self.prior_weight
+    }
+
+    /// Forgets every sample; knots, prior and weight stay.
+    pub fn reset(&mut self) {
+        let (knots, prior, weight) = (self.knots, self.prior, self.prior_weight);
+        *self = Self {
+            len: self.len,
+            knots,
+            prior,
+            prior_weight: weight,
+            diag: [0.0; MAX_KNOTS],
+            off: [0.0; MAX_KNOTS],
+            rhs: [[0.0; MAX_KNOTS]; 3],
+            sq: [0.0; 3],
+            per_knot: [0; MAX_KNOTS],
+            per_interval: [0; MAX_KNOTS],
+            below: 0,
+            above: 0,
+            samples: 0,
+            rejected: 0,
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+        };
+    }
+
+    /// Adds one sample: knee flexion (rad) and the measured sliding, medial and gap (m).
+    /// A sample with a non-finite value is ignored and counted.
+    pub fn update(&mut self, flexion: f64, translations: [f64; 3]) {
+        if !(flexion.is_finite() && translations.iter().all(|v| v.is_finite())) {
+            self.rejected += 1;
+            return;
+        }
+        let last = self.len - 1;
+        // The two knots the sample weighs on and their hat weights; beyond an end knot
+        // the curve is flat, so the sample weighs on that knot alone.
+        let (k, w0, w1) = if flexion < self.knots[0] {
+            self.below += 1;
+            (0, 1.0, 0.0)
+        } else if flexion > self.knots[last] {
+            self.above += 1;
+            (last - 1, 0.0, 1.0)
+        } else {
+            // Interval k holds knots[k] ≤ flexion ≤ knots[k + 1].
+            let k = self.knots[1..last].partition_point(|&x| x <= flexion);
+            self.per_interval[k] += 1;
+            let t = (flexion - self.knots[k]) / (self.knots[k + 1] - self.knots[k]);
+            (k, 1.0 - t, t)
+        };
+        self.diag[k] += w0 * w0;
+        self.diag[k + 1] += w1 * w1;
+        self.off[k] += w0 * w1;
+        self.per_knot[k] += u64::from(w0 > 0.0);
+        self.per_knot[k + 1] += u64::from(w1 > 0.0);
+        for ((s, prior), (rhs, sq)) in translations
+            .iter()
+            .zip(&self.prior)
+            .zip(self.rhs.iter_mut().zip(&mut self.sq))
+        {
+            let r = s - (w0 * prior[k] + w1 * prior[k + 1]);
+            rhs[k] += w0 * r;
+            rhs[k + 1] += w1 * r;
+            *sq += r * r;
+        }
+        self.samples += 1;
+        self.lo = self.lo.min(flexion);
+        self.hi = self.hi.max(flexion);
+    }
+
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Samples ignored for a non-finite value.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Smallest and largest flexion sampled (rad).
+    pub fn coverage(&self) -> Option<(f64, f64)> {
+        (self.samples > 0).then_some((self.lo, self.hi))
+    }
+
+    /// Solves the three fits (tridiagonal, Thomas algorithm: the matrix is symmetric
+    /// positive definite, λ > 0, so no pivoting is needed).
+    pub fn estimate(&self) -> KneeEstimate {
+        let m = self.len;
+        let lambda = self.prior_weight;
+        // Forward elimination, shared by the three right-hand sides.
+        let mut c = [0.0; MAX_KNOTS];
+        let mut d = self.rhs;
+        let mut den = self.diag[0] + lambda;
+        c[0] = self.off[0] / den;
+        for rhs in &mut d {
+            rhs[0] /= den;
+        }
+        for k in 1..m {
+            den = self.diag[k] + lambda - self.off[k - 1] * c[k - 1];
+            c[k] = if k + 1 < m { self.off[k] / den } else { 0.0 };
+            for rhs in &mut d {
+                rhs[k] = (rhs[k] - self.off[k - 1] * rhs[k - 1]) / den;
+            }
+        }
+        // Back substitution: d becomes δ = y − p.
+        for delta in &mut d {
+            for k in (0..m - 1).rev() {
+                delta[k] -= c[k] * delta[k + 1];
+            }
+        }
+
+        let n = self.samples as f64;
+        let mut rms = [0.0; 3];
+        if self.samples > 0 {
+            let fitted = rms.iter_mut().zip(&d).zip(&self.rhs).zip(self.sq);
+            for (((out, delta), rhs), sq) in fitted {
+                // Σ(r − φ·δ)² = Σr² − 2δ·Σφr + δᵀ(Σφφᵀ)δ.
+                let mut quad = 0.0;
+                let mut cross = 0.0;
+                for k in 0..m {
+                    cross += delta[k] * rhs[k];
+                    quad += self.diag[k] * delta[k] * delta[k];
+                    if k + 1 < m {
+                        quad += 2.0 * self.off[k] * delta[k] * delta[k + 1];
+                    }
+                }
+                *out = ((sq - 2.0 * cross + quad).max(0.0) / n).sqrt();
+            }
+        }
+
+        let curves = [0, 1, 2].map(|i| {
+            (0..m)
+                .map(|k| self.prior[i][k] + d[i][k])
+                .collect::<Vec<f64>>()
+        });
+        KneeEstimate {
+            knots: self.knots().to_vec(),
+            curves,
+            prior: self.prior.map(|p| p[..m].to_vec()),
+            coverage: self.coverage(),
+            samples: self.samples,
+            rejected: self.rejected,
+            per_knot_samples: self.per_knot[..m].to_vec(),
+            per_interval_samples: self.per_interval[..m - 1].to_vec(),
+            outside: (self.below, self.above),
+            rms,
+            prior_only: self.per_knot[..m].iter().map(|&n| n == 0).collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn zeros() -> [&'static [f64]; 3] {
+        [&[0.0; 3], &[0.0; 3], &[0.0; 3]]
+    }
+
+    #[test]
+    fn refuses_bad_set_ups_naming_the_curve() {
+        let e = KneeCurves::new(&[0.0], [&[0.0], &[0.0], &[0.0]]).unwrap_err();
+        assert_eq!(e.to_string(), "knee knots: 1 given, need 2 to 32");
+        let many = [0.0; 33];
+        assert!(matches!(
+            KneeCurves::new(&many, [&many, &many, &many]),
+            Err(CalibrationError::KnotCount { got: 33, .. })
+        ));
+        assert_eq!(
+            KneeCurves::new(&[0.0, 1.0, 1.0], zeros()).unwrap_err(),
+            CalibrationError::KnotsNotIncreasing
+        );
+        let e = KneeCurves::new(&[0.0, 1.0, 2.0], [&[0.0; 3], &[0.0; 2], &[0.0; 3]]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "knee prior 'knee_medial': 2 values for 3 knots"
+        );
+        let e = KneeCurves::new(
+            &[0.0, 1.0, 2.0],
+            [&[0.0; 3], &[0.0; 3], &[0.0, f64::NAN, 0.0]],
+        )
+        .unwrap_err();
+        assert_eq!(e.to_string(), "knee prior 'knee_gap' is not finite");
+        let curves = KneeCurves::new(&[0.0, 1.0, 2.0], zeros()).unwrap();
+        assert!(curves.clone().with_prior_weight(0.0).is_err());
+        assert!(curves.with_prior_weight(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn samples_beyond_the_ends_weigh_on_the_end_knot_and_reset_forgets() {
+        let mut curves = KneeCurves::new(&[0.0, 1.0, 2.0], zeros())
+            .unwrap()
+            .with_prior_weight(1.0)
+            .unwrap();
+        for _ in 0..10 {
+            curves.update(-0.5, [0.001, 0.0, 0.0]);
+            curves.update(2.5, [0.003, 0.0, 0.0]);
+        }
+        let e = curves.estimate();
+        assert_eq!(e.outside, (10, 10));
+        assert_eq!(e.per_knot_samples, vec![10, 0, 10]);
+        assert_eq!(e.prior_only, vec![false, true, false]);
+        // λ = 1 against 10 samples: 10/11 of the way to the data.
+        assert!((e.curves[0][0] - 0.001 * 10.0 / 11.0).abs() < 1e-15);
+        assert!((e.curves[0][2] - 0.003 * 10.0 / 11.0).abs() < 1e-15);
+        assert_eq!(e.curves[0][1], 0.0);
+        curves.reset();
+        assert_eq!(curves.samples(), 0);
+        assert_eq!(curves.coverage(), None);
+        assert_eq!(curves.estimate().curves[0], vec![0.0; 3]);
+    }
+}
