@@ -1,0 +1,110 @@
+//! Self-calibration from tracking: estimators fed one measured sample at a time.
+//!
+//! Pure computation like `model/` and `measure/`: no I/O, no ROS. Every `update` is O(1),
+//! keeps its state in fixed-size arrays and allocates nothing, so the same code serves an
+//! offline pass over a bag and live learning in the node. The estimates are solved on
+//! demand from the accumulated normal equations.
+//!
+//! - [`HipCentre`] (SCoRE, Ehrig et al. 2006) assumes the hip is a ball joint: one point
+//!   fixed in both the pelvis and the femur rigid bodies, both bodies rigid on the bone
+//!   (no soft-tissue artefact), both poses in one tracking frame, and position noise that
+//!   is small, unbiased and the same in every direction. The pelvis may move. The motion
+//!   must turn the femur about at least two axes, or the centre is undetermined along the
+//!   single axis; [`HipCentre::estimate`] refuses such motion rather than guess.
+//! - [`KneeCurves`] assumes each knee translation (sliding, medial, gap) is a function of
+//!   knee flexion alone, piecewise linear between the caller's knots and flat outside
+//!   them, and that the configured curve is a fair guess where no data fall: there the
+//!   fit returns it unchanged.
+
+mod knee;
+mod score;
+
+pub use knee::{KneeCurves, KneeEstimate, DEFAULT_PRIOR_WEIGHT, MAX_KNOTS};
+pub use score::{HipCentre, HipCriteria, HipEstimate};
+
+/// Why an estimate was refused or an estimator could not be set up. The message names
+/// what is missing, in the user's units (degrees, millimetres).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    #[error("hip centre: {got} samples (SCoRE needs ≥ {need})")]
+    TooFewSamples { got: u64, need: u64 },
+    #[error("hip moved {}° (SCoRE needs ≥ {}°)", deg(*.moved), deg(*.need))]
+    HipRange { moved: f64, need: f64 },
+    #[error(
+        "hip rotated about one axis only (second axis {}° RMS, condition {condition:.1e} < \
+         {need:.0e}): the centre is undetermined along that axis; abduct or rotate the hip too",
+        deg(*.second_axis)
+    )]
+    SingleAxis {
+        /// RMS rotation about the second principal axis (rad).
+        second_axis: f64,
+        condition: f64,
+        need: f64,
+    },
+    #[error(
+        "hip poses do not fit a ball joint: RMS residual {:.2} mm (≤ {:.2} mm expected); \
+         are these the pelvis and femur bodies?",
+        1e3 * .rms, 1e3 * .max
+    )]
+    Residual { rms: f64, max: f64 },
+    #[error(
+        "hip centre determined to ±{:.2} mm only (needs ≤ {:.2} mm): more motion, in more directions",
+        1e3 * .std_error, 1e3 * .max
+    )]
+    PoorlyDetermined { std_error: f64, max: f64 },
+    #[error("knee knots: {got} given, need 2 to {max}")]
+    KnotCount { got: usize, max: usize },
+    #[error("knee knots must be finite and strictly increasing")]
+    KnotsNotIncreasing,
+    #[error("knee prior '{curve}': {got} values for {need} knots")]
+    PriorLength {
+        curve: &'static str,
+        got: usize,
+        need: usize,
+    },
+    #[error("knee prior '{curve}' is not finite")]
+    PriorNotFinite { curve: &'static str },
+    #[error("knee prior weight must be finite and > 0 (got {0})")]
+    PriorWeight(f64),
+    #[error("no knee flexion samples")]
+    NoFlexion,
+    #[error(
+        "flexion covered {}–{}° only (needs a span of ≥ {}°)",
+        deg(*.from), deg(*.to), deg(*.need)
+    )]
+    FlexionCoverage { from: f64, to: f64, need: f64 },
+}
+
+/// Radians as degrees for a message: one decimal, none when it is zero ("15", "4.2").
+fn deg(rad: f64) -> String {
+    let s = format!("{:.1}", rad.to_degrees());
+    match s.strip_suffix(".0") {
+        Some("-0") => "0".to_owned(),
+        Some(whole) => whole.to_owned(),
+        None => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_give_degrees_without_noise_digits() {
+        let e = CalibrationError::HipRange {
+            moved: 4f64.to_radians(),
+            need: 15f64.to_radians(),
+        };
+        assert_eq!(e.to_string(), "hip moved 4° (SCoRE needs ≥ 15°)");
+        let e = CalibrationError::FlexionCoverage {
+            from: 30f64.to_radians(),
+            to: 70.3f64.to_radians(),
+            need: 90f64.to_radians(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "flexion covered 30–70.3° only (needs a span of ≥ 90°)"
+        );
+        assert_eq!(deg(-1e-9), "0");
+    }
+}
