@@ -9,7 +9,7 @@ use leg_dh::sim::geometry::{leg_pose, JOINT_NAMES};
 use leg_dh::sim::motion::{true_sliding, LOCKED_BELOW};
 use leg_dh::sim::{
     config_path, simulate, Session, SimError, SimOptions, FOOT_TOPIC, JOINT_STATES_TOPIC,
-    KNEE_TOPIC, TIBIA_TOP_TOPIC, TRACKING_FRAME,
+    KNEE_TOPIC, MAX_STAMP_NS, TIBIA_TOP_TOPIC, TRACKING_FRAME,
 };
 use nalgebra::Vector3;
 
@@ -338,6 +338,69 @@ fn cli_writes_the_bag_and_its_config_and_names_bad_options() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("--duration: must be a positive number of seconds"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn stamps_strictly_increase_up_to_the_fastest_rate() {
+    let fastest = SimOptions {
+        rate: 1e6,
+        duration: 0.01,
+        ..SimOptions::default()
+    };
+    let s = Session::new(fastest).unwrap();
+    assert_eq!(s.len(), 10_000);
+    assert!((1..s.len()).all(|i| s.stamp_ns(i) - s.stamp_ns(i - 1) == 1000));
+    let err = |o: SimOptions| match Session::new(o) {
+        Err(SimError::InvalidOption { name, .. }) => name,
+        other => panic!("expected an invalid option, got {other:?}"),
+    };
+    assert_eq!(
+        err(SimOptions {
+            rate: 1.000001e6,
+            duration: 0.01,
+            ..SimOptions::default()
+        }),
+        "rate"
+    );
+    // A ROS 2 header's int32 seconds end at MAX_STAMP_NS: one sample there is fine, a
+    // second one a second later is not.
+    let late = |duration| SimOptions {
+        rate: 1.0,
+        duration,
+        start_ns: MAX_STAMP_NS - 500_000_000,
+        ..SimOptions::default()
+    };
+    assert_eq!(Session::new(late(1.0)).unwrap().len(), 1);
+    assert_eq!(err(late(2.0)), "duration");
+    assert_eq!(
+        err(SimOptions {
+            start_ns: MAX_STAMP_NS + 1,
+            duration: 1.0,
+            rate: 1.0,
+            ..SimOptions::default()
+        }),
+        "duration"
+    );
+    let dir = tmp("rate");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_leg_dh"))
+        .args([
+            "simulate",
+            "--rate",
+            "2000000",
+            "--duration",
+            "0.001",
+            "--out",
+        ])
+        .arg(dir.join("s.mcap"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--rate: 2000000 Hz is above 1000000 Hz"),
         "{err}"
     );
     std::fs::remove_dir_all(dir).unwrap();

@@ -89,7 +89,7 @@ enum Command {
         /// Session length in seconds (214.8 s at 120 Hz = 25,776 samples).
         #[arg(long, default_value_t = leg_dh::sim::DEFAULT_DURATION, allow_negative_numbers = true)]
         duration: f64,
-        /// Tracking rate in Hz.
+        /// Tracking rate in Hz (at most 1 MHz, so stamps strictly increase).
         #[arg(long, default_value_t = leg_dh::sim::DEFAULT_RATE, allow_negative_numbers = true)]
         rate: f64,
     },

@@ -51,6 +51,12 @@ pub const DEFAULT_RATE: f64 = 120.0;
 pub const DEFAULT_START_NS: i64 = 1_700_000_000_000_000_000;
 /// More samples than this is a typo, not a session (≈ 23 h at 120 Hz).
 pub const MAX_SAMPLES: usize = 10_000_000;
+/// Fastest rate (Hz): stamps are whole nanoseconds, and a step of at least 1 µs keeps
+/// them strictly increasing after rounding, as the bag's log times must be.
+pub const MAX_RATE: f64 = 1e6;
+/// The last instant a ROS 2 header holds (int32 seconds: 2038-01-19T03:14:07.999999999Z);
+/// later stamps would all clamp to it.
+pub const MAX_STAMP_NS: i64 = i32::MAX as i64 * 1_000_000_000 + 999_999_999;
 
 /// Marker noise per tracked pose and axis (1σ): 0.05 mm, 0.01°.
 const POSITION_NOISE: f64 = 0.05e-3;
@@ -371,6 +377,16 @@ fn sample_count(o: &SimOptions) -> Result<usize, SimError> {
             reason: format!("must be a positive rate in Hz, got {}", o.rate),
         });
     }
+    if o.rate > MAX_RATE {
+        return Err(SimError::InvalidOption {
+            name: "rate",
+            reason: format!(
+                "{} Hz is above {MAX_RATE} Hz: samples under 1 µs apart could share a \
+                 nanosecond stamp, and bag stamps must strictly increase",
+                o.rate
+            ),
+        });
+    }
     if o.start_ns < 0 {
         return Err(SimError::InvalidOption {
             name: "start_ns",
@@ -387,6 +403,22 @@ fn sample_count(o: &SimOptions) -> Result<usize, SimError> {
             reason: format!(
                 "{} s at {} Hz is {n} samples; 1 to {MAX_SAMPLES} are simulated",
                 o.duration, o.rate
+            ),
+        });
+    }
+    // The last stamp as Session::stamp_ns computes it, in integers (f64 steps are
+    // 256 ns there); this also catches a start_ns already past the limit.
+    let last = o
+        .start_ns
+        .checked_add(((n - 1.0) * 1e9 / o.rate).round() as i64)
+        .filter(|l| *l <= MAX_STAMP_NS);
+    if last.is_none() {
+        return Err(SimError::InvalidOption {
+            name: "duration",
+            reason: format!(
+                "{} samples from {} ns end past 2038-01-19T03:14:07Z, the last instant a \
+                 ROS 2 header's int32 seconds hold; later stamps would collide",
+                n, o.start_ns
             ),
         });
     }
