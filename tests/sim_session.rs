@@ -405,3 +405,76 @@ fn stamps_strictly_increase_up_to_the_fastest_rate() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+fn fnv(h: &mut u64, v: u64) {
+    for b in v.to_le_bytes() {
+        *h ^= b as u64;
+        *h = h.wrapping_mul(0x100000001b3);
+    }
+}
+
+/// The default patient's sessions are the ones every figure and README number comes
+/// from: FNV-1a checksums of every sample's stamp, truth and tracked poses and of the CT
+/// calibration, bit for bit, for seeds 1 and 3 over 2 s.
+#[test]
+fn default_sessions_are_bit_for_bit_the_reference() {
+    for (seed, samples, config) in [
+        (1, 0x50f2f7f0ad8fa76a_u64, 0x1035b975784b9003_u64),
+        (3, 0x812d3ad052f99bce, 0x3a13872198f0e0e4),
+    ] {
+        let s = Session::new(short(seed, 2.0)).unwrap();
+        let mut h = 0xcbf29ce484222325u64;
+        for x in s.samples() {
+            fnv(&mut h, x.stamp_ns as u64);
+            for v in x.truth.joints {
+                fnv(&mut h, v.to_bits());
+            }
+            for p in [x.truth.knee, x.truth.tibia_top, x.truth.foot] {
+                for v in p.iter() {
+                    fnv(&mut h, v.to_bits());
+                }
+            }
+            for b in x.tracked.iter().chain(x.truth.bodies.iter()) {
+                for v in b.translation.vector.iter() {
+                    fnv(&mut h, v.to_bits());
+                }
+                for v in b.rotation.coords.iter() {
+                    fnv(&mut h, v.to_bits());
+                }
+            }
+        }
+        let c = s.config();
+        let mut hc = 0xcbf29ce484222325u64;
+        fnv(&mut hc, c.femur_length.to_bits());
+        fnv(&mut hc, c.tibia_length.to_bits());
+        let k = &c.calibration;
+        for p in [
+            k.hip_center,
+            k.condyle_center,
+            k.femur_ml_axis,
+            k.tibia_top,
+            k.ankle_center,
+            k.tibia_ml_axis,
+        ] {
+            for v in p.iter() {
+                fnv(&mut hc, v.to_bits());
+            }
+        }
+        for v in k.model_frame_orientation.coords.iter() {
+            fnv(&mut hc, v.to_bits());
+        }
+        assert_eq!((h, hc), (samples, config), "seed {seed}");
+    }
+    // One sample in the clear (seed 1, sample 100: 3.4° of flexion, SPEC's sliding).
+    let q = Session::new(short(1, 2.0))
+        .unwrap()
+        .samples()
+        .nth(100)
+        .unwrap()
+        .truth
+        .joints;
+    assert_eq!(q[4], 0.05887715102475122);
+    assert_eq!(q[5], 0.0005012540749764537);
+    assert_eq!(q[7], -0.00016993314321873046);
+    assert_eq!(q[8], 3.8706470862660824e-10);
+}
