@@ -92,6 +92,19 @@ enum Command {
         /// Tracking rate in Hz (at most 1 MHz, so stamps strictly increase).
         #[arg(long, default_value_t = leg_dh::sim::DEFAULT_RATE, allow_negative_numbers = true)]
         rate: f64,
+        /// The true patient: its lengths, knee translation curves and CT hip-centre error.
+        #[arg(long, value_enum, default_value_t = leg_dh::cli::simulate::PatientArg::Default)]
+        patient: leg_dh::cli::simulate::PatientArg,
+        /// True femur length L4 in metres, instead of the patient's.
+        #[arg(long, allow_negative_numbers = true)]
+        femur_length: Option<f64>,
+        /// True tibia length L10 in metres, instead of the patient's.
+        #[arg(long, allow_negative_numbers = true)]
+        tibia_length: Option<f64>,
+        /// CT hip-centre error X,Y,Z in mm in the model frame (lateral, anterior,
+        /// superior), written into session.yaml instead of the patient's.
+        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = leg_dh::cli::simulate::parse_mm3)]
+        hip_center_error_mm: Option<nalgebra::Vector3<f64>>,
     },
 }
 
@@ -177,13 +190,22 @@ fn main() -> anyhow::Result<()> {
             seed,
             duration,
             rate,
+            patient,
+            femur_length,
+            tibia_length,
+            hip_center_error_mm,
         } => {
-            let options = leg_dh::sim::SimOptions {
+            let mut options = leg_dh::sim::SimOptions {
                 seed,
                 duration,
                 rate,
-                ..Default::default()
+                ..leg_dh::sim::Preset::from(patient).options()
             };
+            options.femur_length = femur_length.unwrap_or(options.femur_length);
+            options.tibia_length = tibia_length.unwrap_or(options.tibia_length);
+            if let Some(e) = hip_center_error_mm {
+                options.patient.hip_center_error = Some(e);
+            }
             leg_dh::cli::simulate::run(options, &out, std::io::stdout().lock())?;
         }
     }

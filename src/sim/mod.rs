@@ -16,12 +16,17 @@
 //! ankle centre and tibial lateral axis — each point off by 0.2–0.3 mm in a fixed random
 //! direction across its segment, each axis by ~0.1°, and the CT lengths 0.4 mm longer
 //! than the truth.
+//!
+//! The [`Patient`] sets what the written parameter file does not know: the knee's true
+//! translation curves and a CT hip-centre error of its own. [`Patient::default`] is the
+//! patient the defaults describe; [`Preset::Unseen`] is one they do not.
 
 pub mod geometry;
 pub mod motion;
 mod random;
 
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -30,7 +35,7 @@ use crate::config::LegConfig;
 use crate::measure::Calibration;
 use crate::msgs::Point;
 use geometry::{leg_pose, LegPose, JOINT_NAMES};
-use motion::Motion;
+use motion::{FlexionCurve, Knee, Motion};
 use random::Random;
 
 /// `frame_id` of every tracked pose and ground-truth point.
@@ -57,6 +62,8 @@ pub const MAX_RATE: f64 = 1e6;
 /// The last instant a ROS 2 header holds (int32 seconds: 2038-01-19T03:14:07.999999999Z);
 /// later stamps would all clamp to it.
 pub const MAX_STAMP_NS: i64 = i32::MAX as i64 * 1_000_000_000 + 999_999_999;
+/// A CT hip-centre error above this (m) is a unit mistake, not a registration error.
+pub const MAX_HIP_CENTER_ERROR: f64 = 0.1;
 
 /// Marker noise per tracked pose and axis (1σ): 0.05 mm, 0.01°.
 const POSITION_NOISE: f64 = 0.05e-3;
@@ -81,6 +88,193 @@ pub enum SimError {
     },
 }
 
+/// The simulated patient beyond its lengths: the knee's true translations and the CT
+/// hip-centre error. `Default` is the patient the defaults describe.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Patient {
+    /// True knee_sliding, knee_medial, knee_gap as curves of knee flexion, plus drifts.
+    pub knee: Knee,
+    /// The CT hip centre's error in W's axes (m: lateral, anterior, superior), written
+    /// into the parameter file's `calibration.pelvis.hip_center` in place of the small
+    /// random error every CT landmark gets. The true hip centre stays where it is.
+    pub hip_center_error: Option<Vector3<f64>>,
+}
+
+/// Unseen patient: a taller leg whose knee slides up to 27 mm (not SPEC's 21 mm).
+pub const UNSEEN_FEMUR_LENGTH: f64 = 0.478;
+pub const UNSEEN_TIBIA_LENGTH: f64 = 0.391;
+
+impl Patient {
+    /// A patient the defaults do not describe: sliding peaks at 27 mm by 105° and stays
+    /// flat beyond, medial translation rises to 1.5 mm, distraction from 1 to 2 mm, and a
+    /// CT hip centre (3, −4, 2) mm off (5.4 mm).
+    pub fn unseen() -> Self {
+        Self {
+            knee: Knee {
+                sliding: FlexionCurve::Ramp {
+                    base: 0.0,
+                    rise: 0.027,
+                    from: 0.0,
+                    to: 105.0 * DEG,
+                },
+                medial: FlexionCurve::Ramp {
+                    base: 0.0,
+                    rise: 0.0015,
+                    from: 15.0 * DEG,
+                    to: 110.0 * DEG,
+                },
+                gap: FlexionCurve::Ramp {
+                    base: 0.001,
+                    rise: 0.001,
+                    from: 0.0,
+                    to: 120.0 * DEG,
+                },
+                // Smaller than the default's 0.5 mm so curve + drift stay inside the
+                // default limits (medial ±2 mm, gap 0 … 3 mm).
+                medial_drift: 0.0003,
+                gap_drift: 0.0003,
+            },
+            hip_center_error: Some(Vector3::new(0.003, -0.004, 0.002)),
+        }
+    }
+
+    /// One line for the parameter file's header.
+    fn describe(&self) -> String {
+        let k = &self.knee;
+        let hip = match self.hip_center_error {
+            Some(e) => format!(
+                "({}, {}, {}) mm in W ({:.2} mm)",
+                mm(e.x),
+                mm(e.y),
+                mm(e.z),
+                e.norm() * 1e3
+            ),
+            None => format!(
+                "{}–{} mm in a random direction, as every CT landmark",
+                mm(CT_POINT_ERROR.0),
+                mm(CT_POINT_ERROR.1)
+            ),
+        };
+        format!(
+            "true knee_sliding {}; knee_medial {} + drift ±{} mm; knee_gap {} + drift 0–{} mm; \
+             CT hip-centre error {hip}",
+            describe_curve(&k.sliding),
+            describe_curve(&k.medial),
+            mm(k.medial_drift),
+            describe_curve(&k.gap),
+            mm(2.0 * k.gap_drift),
+        )
+    }
+
+    fn check(&self) -> Result<(), SimError> {
+        let k = &self.knee;
+        for (name, curve) in [
+            ("sliding", &k.sliding),
+            ("medial", &k.medial),
+            ("gap", &k.gap),
+        ] {
+            curve
+                .check()
+                .map_err(|reason| SimError::InvalidOption { name, reason })?;
+        }
+        for (name, v) in [("medial_drift", k.medial_drift), ("gap_drift", k.gap_drift)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(SimError::InvalidOption {
+                    name,
+                    reason: format!("must be a non-negative amplitude in metres, got {v}"),
+                });
+            }
+        }
+        if let Some(e) = self.hip_center_error {
+            if !(e.iter().all(|v| v.is_finite()) && e.norm() <= MAX_HIP_CENTER_ERROR) {
+                return Err(SimError::InvalidOption {
+                    name: "hip_center_error",
+                    reason: format!(
+                        "must be finite and at most {} mm long, got ({}, {}, {}) mm",
+                        mm(MAX_HIP_CENTER_ERROR),
+                        mm(e.x),
+                        mm(e.y),
+                        mm(e.z)
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn describe_curve(c: &FlexionCurve) -> String {
+    match *c {
+        FlexionCurve::Zero => "0".into(),
+        FlexionCurve::SpecSliding => "SPEC quadratic (14.5 mm at 86.6°, 21 mm at 120°)".into(),
+        FlexionCurve::Ramp {
+            base,
+            rise,
+            from,
+            to,
+        } => format!(
+            "{} mm + {} mm raised-cosine ramp over {}–{}° flexion",
+            mm(base),
+            mm(rise),
+            round6(from / DEG),
+            round6(to / DEG)
+        ),
+    }
+}
+
+/// Metres as millimetres for a header: 0.003 m is "3", not "3.0000000000000004".
+fn mm(m: f64) -> f64 {
+    round6(m * 1e3)
+}
+
+fn round6(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}
+
+/// The named patients of `leg_dh simulate --patient`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// The patient the defaults describe (the session every figure comes from).
+    Default,
+    /// [`Patient::unseen`] with [`UNSEEN_FEMUR_LENGTH`] and [`UNSEEN_TIBIA_LENGTH`].
+    Unseen,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 2] = [Preset::Default, Preset::Unseen];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Default => "default",
+            Self::Unseen => "unseen",
+        }
+    }
+
+    /// Default options with this patient's lengths and [`Patient`].
+    pub fn options(self) -> SimOptions {
+        match self {
+            Self::Default => SimOptions::default(),
+            Self::Unseen => SimOptions {
+                femur_length: UNSEEN_FEMUR_LENGTH,
+                tibia_length: UNSEEN_TIBIA_LENGTH,
+                patient: Patient::unseen(),
+                ..SimOptions::default()
+            },
+        }
+    }
+}
+
+impl FromStr for Preset {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown patient {s:?}; one of: default, unseen"))
+    }
+}
+
 /// What to simulate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
@@ -94,6 +288,8 @@ pub struct SimOptions {
     pub femur_length: f64,
     /// True tibia length L10 (m); the config gets it + 0.4 mm.
     pub tibia_length: f64,
+    /// The rest of the true patient and its CT hip-centre error.
+    pub patient: Patient,
     pub start_ns: i64,
 }
 
@@ -105,6 +301,7 @@ impl Default for SimOptions {
             rate: DEFAULT_RATE,
             femur_length: 0.453,
             tibia_length: 0.372,
+            patient: Patient::default(),
             start_ns: DEFAULT_START_NS,
         }
     }
@@ -199,8 +396,9 @@ impl Session {
                 });
             }
         }
+        options.patient.check()?;
         let mut rng = Random::new(options.seed, 0);
-        let motion = Motion::new(&mut rng);
+        let motion = Motion::new(&mut rng, &options.patient.knee);
         let mut offset = |base: Vector3<f64>| Frame {
             origin: base
                 + Vector3::new(
@@ -444,6 +642,11 @@ fn calibrated_config(o: &SimOptions, offsets: &[Frame; 3], rng: &mut Random) -> 
     };
     let [pelvis, femur, tibia] = offsets;
     let hip_center = point(pelvis, Vector3::zeros());
+    // Drawn above in either case, so every other landmark keeps its error.
+    let hip_center = match o.patient.hip_center_error {
+        Some(e) => pelvis.local(&Vector3::zeros()) + pelvis.axes.inverse() * e,
+        None => hip_center,
+    };
     let condyle_center = point(femur, Vector3::new(0.0, 0.0, -o.femur_length));
     let tibia_top = point(tibia, Vector3::zeros());
     let ankle_center = point(tibia, Vector3::new(0.0, 0.0, -o.tibia_length));
@@ -495,9 +698,15 @@ pub fn simulate(options: SimOptions, bag: &Path) -> Result<SimReport, SimError> 
     let session = Session::new(options)?;
     session.write_bag(bag)?;
     let o = session.options();
+    // The default patient's header stays as it always was.
+    let patient = if o.patient == Patient::default() {
+        String::new()
+    } else {
+        format!("# Patient: {}.\n", o.patient.describe())
+    };
     let text = format!(
         "# Written by `leg_dh simulate --seed {} --duration {} --rate {}` with {}.\n\
-         # CT calibration of the simulated session; true lengths L4 = {} m, L10 = {} m.\n{}",
+         # CT calibration of the simulated session; true lengths L4 = {} m, L10 = {} m.\n{patient}{}",
         o.seed,
         o.duration,
         o.rate,

@@ -1,8 +1,8 @@
 //! The manoeuvres: slow sinusoids at incommensurate periods for the hip, repeated knee
 //! flexion from −5° to 120°, varus and tibial rotation that open only above 10° of
-//! flexion, the knee's natural sliding as a curve of flexion, small medial/lateral and
-//! distraction drifts, and a pelvis that moves a little on the table. Phases come from
-//! the seed; every value is a pure function of time.
+//! flexion, the knee's translations (sliding, medial, gap) as curves of flexion with
+//! small medial/lateral and distraction drifts on top, and a pelvis that moves a little
+//! on the table. Phases come from the seed; every value is a pure function of time.
 
 use std::f64::consts::TAU;
 
@@ -36,6 +36,89 @@ pub fn true_sliding(f: f64) -> f64 {
     let b = (s2 / f2 - s1 / f1) / (f2 - f1);
     let a = s1 / f1 - b * f1;
     a * f + b * f * f
+}
+
+/// A knee translation (m) as a function of knee flexion (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FlexionCurve {
+    /// 0 at every flexion.
+    Zero,
+    /// [`true_sliding`]: the quadratic through SPEC's 14.5 mm at 86.6° and 21 mm at 120°.
+    SpecSliding,
+    /// A raised-cosine ramp, `base + rise·(1 − cos(π·x))/2` with
+    /// `x = clamp((f − from)/(to − from), 0, 1)`: `base` up to `from`, `base + rise`
+    /// from `to` on, and between them a rise with zero slope at both ends. Not a
+    /// polynomial, so a cubic spline only approximates it.
+    Ramp {
+        base: f64,
+        rise: f64,
+        from: f64,
+        to: f64,
+    },
+}
+
+impl FlexionCurve {
+    pub fn at(&self, f: f64) -> f64 {
+        match *self {
+            Self::Zero => 0.0,
+            Self::SpecSliding => true_sliding(f),
+            Self::Ramp {
+                base,
+                rise,
+                from,
+                to,
+            } => {
+                let x = ((f - from) / (to - from)).clamp(0.0, 1.0);
+                base + rise * 0.5 * (1.0 - libm::cos(std::f64::consts::PI * x))
+            }
+        }
+    }
+
+    /// The options' check: finite values, `from < to` for a ramp.
+    pub(crate) fn check(&self) -> Result<(), String> {
+        if let Self::Ramp {
+            base,
+            rise,
+            from,
+            to,
+        } = *self
+        {
+            if ![base, rise, from, to].iter().all(|v| v.is_finite()) {
+                return Err(format!("ramp values must be finite, got {self:?}"));
+            }
+            if from >= to {
+                return Err(format!(
+                    "ramp must rise over an interval (from < to), got from {from} rad, to {to} rad"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The patient's knee as the motion needs it: its three translation curves and the
+/// amplitudes of the drifts on top.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Knee {
+    pub sliding: FlexionCurve,
+    pub medial: FlexionCurve,
+    pub gap: FlexionCurve,
+    /// Medial drift `medial_drift·sin(…)` (m), period 11.9 s.
+    pub medial_drift: f64,
+    /// Distraction drift `gap_drift·(1 + sin(…))`, 0 … 2·`gap_drift` (m), period 19.3 s.
+    pub gap_drift: f64,
+}
+
+impl Default for Knee {
+    fn default() -> Self {
+        Self {
+            sliding: FlexionCurve::SpecSliding,
+            medial: FlexionCurve::Zero,
+            gap: FlexionCurve::Zero,
+            medial_drift: 0.0005,
+            gap_drift: 0.0005,
+        }
+    }
 }
 
 /// 0 below [`LOCKED_BELOW`], 1 from 15° above it, a smoothstep between.
@@ -74,6 +157,9 @@ pub struct Motion {
     hip_rotation: Wave,
     varus: Wave,
     knee_rotation: Wave,
+    sliding: FlexionCurve,
+    medial_curve: FlexionCurve,
+    gap_curve: FlexionCurve,
     medial: Wave,
     gap: Wave,
     pelvis_shift: [Wave; 3],
@@ -85,7 +171,7 @@ pub struct Motion {
 }
 
 impl Motion {
-    pub(crate) fn new(rng: &mut Random) -> Self {
+    pub(crate) fn new(rng: &mut Random, knee: &Knee) -> Self {
         let pelvis_origin = Vector3::new(
             rng.between(-0.1, 0.1),
             rng.between(-0.1, 0.1),
@@ -97,8 +183,11 @@ impl Motion {
             hip_rotation: Wave::new(rng, 15.0 * DEG, 17.9),
             varus: Wave::new(rng, 5.0 * DEG, 7.3),
             knee_rotation: Wave::new(rng, 12.5 * DEG, 13.1),
-            medial: Wave::new(rng, 0.0005, 11.9),
-            gap: Wave::new(rng, 0.0005, 19.3),
+            sliding: knee.sliding,
+            medial_curve: knee.medial,
+            gap_curve: knee.gap,
+            medial: Wave::new(rng, knee.medial_drift, 11.9),
+            gap: Wave::new(rng, knee.gap_drift, 19.3),
             pelvis_shift: [
                 Wave::new(rng, 0.003, 53.0),
                 Wave::new(rng, 0.003, 61.0),
@@ -128,11 +217,11 @@ impl Motion {
             self.hip_adduction.at(t),
             self.hip_rotation.at(t),
             knee_flexion,
-            true_sliding(knee_flexion),
+            self.sliding.at(knee_flexion),
             open * self.varus.at(t),
-            self.medial.at(t),
-            // 0 … 1 mm
-            self.gap.amp + self.gap.at(t),
+            self.medial_curve.at(knee_flexion) + self.medial.at(t),
+            // The drift alone is 0 … 1 mm by default.
+            self.gap_curve.at(knee_flexion) + (self.gap.amp + self.gap.at(t)),
             // −10° … +15°
             open * (2.5 * DEG + self.knee_rotation.at(t)),
         ]
@@ -168,8 +257,39 @@ mod tests {
     }
 
     #[test]
+    fn ramp_hand_values() {
+        let r = FlexionCurve::Ramp {
+            base: 1.0,
+            rise: 2.0,
+            from: 1.0,
+            to: 3.0,
+        };
+        // (1 − cos(π/4))/2 = (1 − √2/2)/2 at a quarter of the way.
+        let quarter = 1.0 + 2.0 * (1.0 - 0.5 * 2f64.sqrt()) / 2.0;
+        for (f, want) in [
+            (-1.0, 1.0),
+            (1.0, 1.0),
+            (1.5, quarter),
+            (2.0, 2.0),
+            (3.0, 3.0),
+            (9.0, 3.0),
+        ] {
+            assert!((r.at(f) - want).abs() < 1e-15, "at {f}: {}", r.at(f));
+        }
+        assert_eq!(FlexionCurve::Zero.at(1.0), 0.0);
+        assert_eq!(FlexionCurve::SpecSliding.at(1.0), true_sliding(1.0));
+        let flat = FlexionCurve::Ramp {
+            base: 0.0,
+            rise: 1.0,
+            from: 1.0,
+            to: 1.0,
+        };
+        assert!(flat.check().is_err());
+    }
+
+    #[test]
     fn ranges() {
-        let m = Motion::new(&mut Random::new(3, 0));
+        let m = Motion::new(&mut Random::new(3, 0), &Knee::default());
         for i in 0..20_000 {
             let q = m.joints(i as f64 * 0.0125);
             assert!((0.0..=60.0 * DEG + 1e-12).contains(&q[1]));
