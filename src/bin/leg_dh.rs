@@ -49,6 +49,28 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Calibrate a patient from a recorded sweep: the hip centre by SCoRE and the knee
+    /// translations as curves of flexion (the configured curves as the prior), written as
+    /// a complete parameter file the node and `replay` load as it is.
+    Calibrate {
+        /// A .mcap file or a rosbag2 directory with the tracking topics.
+        bag: PathBuf,
+        /// ROS 2 parameter file with the CT calibration.
+        #[arg(long)]
+        config: PathBuf,
+        /// The calibrated parameter file to write.
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Use poses from this many seconds after the bag's first one.
+        #[arg(long)]
+        from: Option<f64>,
+        /// ... up to this many seconds after it.
+        #[arg(long)]
+        to: Option<f64>,
+        /// Write the figure of the measured translations and the curves into DIR.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+    },
     /// Write the URDF of the configured leg (joint values anatomical, 0 = straight leg).
     Urdf {
         /// ROS 2 parameter file; default: the built-in patient.
@@ -158,6 +180,24 @@ fn main() -> anyhow::Result<()> {
                 mm(&s["uncertainty"]["e_max"]),
                 s["skipped"]["total_poses"]
             );
+        }
+        Command::Calibrate {
+            bag,
+            config,
+            out,
+            from,
+            to,
+            plots,
+        } => {
+            let options = leg_dh::cli::calibrate::Options {
+                bag,
+                config,
+                out,
+                from,
+                to,
+                plots,
+            };
+            leg_dh::cli::calibrate::run(&options, std::io::stdout().lock())?;
         }
         Command::Urdf { config, out } => {
             let config = load_config(config.as_ref())?;

@@ -17,6 +17,7 @@
 //!   fit returns it unchanged.
 
 mod knee;
+pub mod plots;
 mod score;
 
 pub use knee::{KneeCurves, KneeEstimate, DEFAULT_PRIOR_WEIGHT, MAX_KNOTS};

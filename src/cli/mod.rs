@@ -1,5 +1,6 @@
 //! The command-line front ends over the library (the binary only parses arguments).
 
+pub mod calibrate;
 pub mod fk;
 pub mod node;
 pub mod replay;

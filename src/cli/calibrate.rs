@@ -1,0 +1,281 @@
+//! `leg_dh calibrate BAG --config CT.yaml -o PATIENT.yaml`: the patient's own hip centre
+//! (SCoRE over the pelvis and femur poses) and knee translation curves (fitted against
+//! the configured curves as the prior) from a recorded sweep, written as a complete
+//! parameter file that `replay --config` and the node load as it is.
+//!
+//! Two passes over the same samples: the hip centre first, because the femoral frame,
+//! and so the measured knee translations, depend on it; then the knee curves measured
+//! with the fitted hip centre.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+
+use crate::bag::{read_tracking, TimedPose, TrackingStreams};
+use crate::calibrate::{HipCentre, HipEstimate, KneeCurves, KneeEstimate};
+use crate::config::LegConfig;
+use crate::model::Joint;
+use crate::params::{self, NodeId, Settings};
+use crate::replay::{self, Row};
+
+/// Knot spacing of the fitted curves: close enough to follow a knee's sliding, far enough
+/// apart that each knot sees hundreds of samples in a sweep.
+pub const KNOT_STEP_DEG: f64 = 5.0;
+/// The flexion range a sweep must cover for the curves to be worth applying.
+pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
+
+pub struct Options {
+    pub bag: PathBuf,
+    pub config: PathBuf,
+    pub out: PathBuf,
+    /// Seconds from the bag's first pose.
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+    pub plots: Option<PathBuf>,
+}
+
+/// What was fitted, for the report and the tests.
+pub struct Calibration {
+    pub settings: Settings,
+    pub hip: HipEstimate,
+    /// The CT hip centre the input had (pelvis body frame).
+    pub hip_ct: nalgebra::Vector3<f64>,
+    pub knee: KneeEstimate,
+    /// Flexion covered by the samples (rad).
+    pub coverage: (f64, f64),
+    pub samples: usize,
+    /// (flexion, [sliding, medial, gap]) of every sample, for the figure.
+    pub measured: Vec<(f64, [f64; 3])>,
+}
+
+fn window(streams: TrackingStreams, from: Option<f64>, to: Option<f64>) -> TrackingStreams {
+    let start = [&streams.pelvis, &streams.femur, &streams.tibia]
+        .iter()
+        .filter_map(|s| s.first().map(|p| p.log_time_ns))
+        .min()
+        .unwrap_or(0);
+    let keep = |v: Vec<TimedPose>| -> Vec<TimedPose> {
+        v.into_iter()
+            .filter(|p| {
+                let t = p.log_time_ns.saturating_sub(start) as f64 * 1e-9;
+                from.is_none_or(|f| t >= f) && to.is_none_or(|e| t < e)
+            })
+            .collect()
+    };
+    TrackingStreams {
+        pelvis: keep(streams.pelvis),
+        femur: keep(streams.femur),
+        tibia: keep(streams.tibia),
+    }
+}
+
+fn rows(config: &LegConfig, streams: &TrackingStreams) -> anyhow::Result<Vec<Row>> {
+    let measurer = config.measurer()?;
+    let r = replay::run(
+        config,
+        &measurer,
+        [&streams.pelvis, &streams.femur, &streams.tibia],
+        |_| {},
+    );
+    Ok(r.rows)
+}
+
+/// The knot grid: every [`KNOT_STEP_DEG`] over the covered flexion and the prior's knots.
+fn knot_grid(covered: (f64, f64), prior: &[f64]) -> Vec<f64> {
+    let step = KNOT_STEP_DEG.to_radians();
+    let lo = covered.0.min(prior.first().copied().unwrap_or(0.0));
+    let hi = covered.1.max(prior.last().copied().unwrap_or(0.0));
+    let first = (lo / step).floor() as i64;
+    let last = (hi / step).ceil() as i64;
+    (first..=last)
+        .map(|k| k as f64 * step)
+        .filter(|x| x.abs() <= std::f64::consts::PI)
+        .collect()
+}
+
+/// Fits the patient's hip centre and knee curves from `streams`, over `base`.
+pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Calibration> {
+    let first = rows(&base.config, streams)?;
+    if first.is_empty() {
+        bail!("no measurable sample in the bag (see `leg_dh replay` for what was skipped)");
+    }
+    let mut hip = HipCentre::new();
+    for r in &first {
+        hip.update(&r.pelvis, &r.femur);
+    }
+    let hip = hip.estimate().context("hip centre (SCoRE)")?;
+    let mut settings = base.clone();
+    settings.config.calibration.hip_center = hip.in_pelvis;
+    let second = rows(&settings.config, streams)?;
+
+    let flexion = |r: &Row| r.m.angles.get(Joint::KneeFlexion);
+    let covered = second
+        .iter()
+        .map(flexion)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), f| {
+            (lo.min(f), hi.max(f))
+        });
+    let prior_curves = base.config.knee_coupling()?;
+    let knots = knot_grid(covered, &base.config.coupling.flexion_knots);
+    let prior: [Vec<f64>; 3] =
+        std::array::from_fn(|c| knots.iter().map(|k| prior_curves.eval(*k)[c]).collect());
+    let mut knee = KneeCurves::new(&knots, [&prior[0], &prior[1], &prior[2]])?;
+    let mut measured = Vec::with_capacity(second.len());
+    for r in &second {
+        let a = &r.m.angles;
+        let t = [
+            a.get(Joint::KneeSliding),
+            a.get(Joint::KneeMedial),
+            a.get(Joint::KneeGap),
+        ];
+        knee.update(flexion(r), t);
+        measured.push((flexion(r), t));
+    }
+    let knee = knee.estimate();
+    let coverage = knee.require_coverage(MIN_FLEXION_SPAN_DEG.to_radians())?;
+    let c = &mut settings.config.coupling;
+    c.flexion_knots = knee.knots.clone();
+    c.sliding_knots = knee.curves[0].clone();
+    c.medial_knots = knee.curves[1].clone();
+    c.gap_knots = knee.curves[2].clone();
+    // Checked whole, as any parameter file: a fit the model cannot take is refused here.
+    let settings = Settings::from_params(&settings.to_params())
+        .map_err(|e| anyhow::anyhow!("the fitted parameters are not valid: {e}"))?;
+    Ok(Calibration {
+        settings,
+        hip_ct: base.config.calibration.hip_center,
+        hip,
+        knee,
+        coverage,
+        samples: second.len(),
+        measured,
+    })
+}
+
+fn mm(x: f64) -> f64 {
+    x * 1e3
+}
+
+/// The comment heading the written file, and the table printed.
+pub fn report(c: &Calibration) -> String {
+    let mut s = String::new();
+    let shift = c.hip.in_pelvis - c.hip_ct;
+    let _ = writeln!(
+        s,
+        "hip centre (SCoRE): shift from CT ({:.2}, {:.2}, {:.2}) mm, |shift| {:.2} mm; RMS residual {:.3} mm; hip range of motion {:.1} deg; condition {:.2e}",
+        mm(shift.x),
+        mm(shift.y),
+        mm(shift.z),
+        mm(shift.norm()),
+        mm(c.hip.rms_residual),
+        c.hip.range_of_motion.to_degrees(),
+        c.hip.condition
+    );
+    let k = &c.knee;
+    let _ = writeln!(
+        s,
+        "knee curves: {} samples, flexion covered {:.1}..{:.1} deg; RMS residual sliding {:.3} mm, medial {:.3} mm, gap {:.3} mm",
+        c.samples,
+        c.coverage.0.to_degrees(),
+        c.coverage.1.to_degrees(),
+        mm(k.rms[0]),
+        mm(k.rms[1]),
+        mm(k.rms[2])
+    );
+    let prior_only: Vec<String> = k
+        .knots
+        .iter()
+        .zip(&k.prior_only)
+        .filter(|(_, p)| **p)
+        .map(|(x, _)| format!("{:.0}", x.to_degrees()))
+        .collect();
+    if !prior_only.is_empty() {
+        let _ = writeln!(
+            s,
+            "prior only (no samples near these knots, deg): {}",
+            prior_only.join(", ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "knot (deg)  samples  sliding prior -> fit (mm)  medial prior -> fit (mm)  gap prior -> fit (mm)"
+    );
+    for i in 0..k.knots.len() {
+        let _ = writeln!(
+            s,
+            "{:>10.1}  {:>7}  {:>8.3} -> {:>8.3}  {:>8.3} -> {:>8.3}  {:>7.3} -> {:>7.3}{}",
+            k.knots[i].to_degrees(),
+            k.per_knot_samples.get(i).copied().unwrap_or(0),
+            mm(k.prior[0][i]),
+            mm(k.curves[0][i]),
+            mm(k.prior[1][i]),
+            mm(k.curves[1][i]),
+            mm(k.prior[2][i]),
+            mm(k.curves[2][i]),
+            if k.prior_only.get(i).copied().unwrap_or(false) {
+                "  (prior)"
+            } else {
+                ""
+            }
+        );
+    }
+    s
+}
+
+/// Writes `text` to `path` whole or not at all: a temporary file beside it, renamed.
+pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            bail!("{} exists and is not a regular file", path.display());
+        }
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} names no file", path.display()))?;
+    let tmp = dir.unwrap_or(Path::new(".")).join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+}
+
+pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calibration> {
+    let text = std::fs::read_to_string(&o.config)
+        .with_context(|| format!("reading {}", o.config.display()))?;
+    let node = NodeId::default();
+    let (_, base) = params::load(&[text], &[], &node)
+        .with_context(|| format!("config {}", o.config.display()))?;
+    let streams = read_tracking(&o.bag, &base.config.tracking.bag_topics())
+        .with_context(|| format!("reading {}", o.bag.display()))?;
+    let streams = window(streams, o.from, o.to);
+    let c = fit(&base, &streams)?;
+    let report = report(&c);
+    let header = format!(
+        "leg_dh parameters calibrated by `leg_dh calibrate` from {} over {}.\n{report}",
+        o.bag.display(),
+        o.config.display()
+    );
+    let mut map = c.settings.to_params();
+    // The node-only values of the input are kept as they were.
+    for (k, v) in base.to_params() {
+        if matches!(params::lookup(&k), Some(s) if s.layer == params::Layer::Node) {
+            map.insert(k, v);
+        }
+    }
+    let file = params::params_file(&map, &node.name, header.trim_end());
+    write_atomic(&o.out, &file)?;
+    stdout.write_all(report.as_bytes())?;
+    writeln!(stdout, "wrote {}", o.out.display())?;
+    if let Some(dir) = &o.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join("knee_translations.svg");
+        crate::calibrate::plots::knee_translations(&path, &c.measured, &c.knee)
+            .map_err(|e| anyhow::anyhow!("figure {}: {e}", path.display()))?;
+        writeln!(stdout, "wrote {}", path.display())?;
+    }
+    Ok(c)
+}
