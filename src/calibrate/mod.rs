@@ -21,6 +21,30 @@ pub mod plots;
 mod score;
 
 pub use knee::{KneeCurves, KneeEstimate, DEFAULT_PRIOR_WEIGHT, MAX_KNOTS};
+
+/// Knot spacing of the fitted curves: close enough to follow a knee's sliding (the
+/// hat-basis bias h²f''/12 is 0.03 mm for a 27 mm sliding at 5°), far enough apart that
+/// each knot sees hundreds of samples in one sweep.
+pub const KNOT_STEP_DEG: f64 = 5.0;
+
+/// Knots every [`KNOT_STEP_DEG`] from below `lo` to above `hi` (rad), within ±π and at
+/// most [`MAX_KNOTS`] (the step widens if need be).
+pub fn knot_grid(lo: f64, hi: f64) -> Vec<f64> {
+    let mut step = KNOT_STEP_DEG.to_radians();
+    let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return vec![0.0, step];
+    }
+    while ((hi / step).ceil() - (lo / step).floor()) as usize + 1 > MAX_KNOTS {
+        step *= 2.0;
+    }
+    let first = (lo / step).floor() as i64;
+    let last = (hi / step).ceil() as i64;
+    (first..=last)
+        .map(|k| k as f64 * step)
+        .filter(|x| x.abs() <= std::f64::consts::PI)
+        .collect()
+}
 pub use score::{HipCentre, HipCriteria, HipEstimate};
 
 /// Why an estimate was refused or an estimator could not be set up. The message names

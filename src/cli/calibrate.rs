@@ -13,15 +13,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 
 use crate::bag::{read_tracking, TimedPose, TrackingStreams};
-use crate::calibrate::{HipCentre, HipEstimate, KneeCurves, KneeEstimate};
+use crate::calibrate::{knot_grid, HipCentre, HipEstimate, KneeCurves, KneeEstimate};
 use crate::config::LegConfig;
 use crate::model::Joint;
 use crate::params::{self, NodeId, Settings};
 use crate::replay::{self, Row};
 
-/// Knot spacing of the fitted curves: close enough to follow a knee's sliding, far enough
-/// apart that each knot sees hundreds of samples in a sweep.
-pub const KNOT_STEP_DEG: f64 = 5.0;
 /// The flexion range a sweep must cover for the curves to be worth applying.
 pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
 
@@ -81,19 +78,6 @@ fn rows(config: &LegConfig, streams: &TrackingStreams) -> anyhow::Result<Vec<Row
     Ok(r.rows)
 }
 
-/// The knot grid: every [`KNOT_STEP_DEG`] over the covered flexion and the prior's knots.
-fn knot_grid(covered: (f64, f64), prior: &[f64]) -> Vec<f64> {
-    let step = KNOT_STEP_DEG.to_radians();
-    let lo = covered.0.min(prior.first().copied().unwrap_or(0.0));
-    let hi = covered.1.max(prior.last().copied().unwrap_or(0.0));
-    let first = (lo / step).floor() as i64;
-    let last = (hi / step).ceil() as i64;
-    (first..=last)
-        .map(|k| k as f64 * step)
-        .filter(|x| x.abs() <= std::f64::consts::PI)
-        .collect()
-}
-
 /// Fits the patient's hip centre and knee curves from `streams`, over `base`.
 pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Calibration> {
     let first = rows(&base.config, streams)?;
@@ -117,7 +101,11 @@ pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Calibra
             (lo.min(f), hi.max(f))
         });
     let prior_curves = base.config.knee_coupling()?;
-    let knots = knot_grid(covered, &base.config.coupling.flexion_knots);
+    let prior_knots = &base.config.coupling.flexion_knots;
+    let knots = knot_grid(
+        covered.0.min(prior_knots.first().copied().unwrap_or(0.0)),
+        covered.1.max(prior_knots.last().copied().unwrap_or(0.0)),
+    );
     let prior: [Vec<f64>; 3] =
         std::array::from_fn(|c| knots.iter().map(|k| prior_curves.eval(*k)[c]).collect());
     let mut knee = KneeCurves::new(&knots, [&prior[0], &prior[1], &prior[2]])?;

@@ -114,6 +114,11 @@ impl Measurer {
         &self.coupling
     }
 
+    /// The same measurement with other coupling curves (e.g. learned ones).
+    pub fn set_coupling(&mut self, coupling: KneeCoupling) {
+        self.coupling = coupling;
+    }
+
     /// The foot error (m) of the model fed with the measured angles and the given knee
     /// translations (sliding, medial, gap) instead of zero: with the true translations of
     /// a synthetic session it isolates what the paper's bound is about.

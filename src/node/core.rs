@@ -9,14 +9,15 @@ use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
 use super::commands::{tracking_from_w, Accepted, CommandGate, CommandModel, Placement, Rejection};
 use super::diagnostics::{self, CommandStats, TrackingOutputs};
+use super::learning::Learner;
 use super::messages::{
-    DiagnosticArray, Header, JointState, LegJointAngles, ModelError, Point, Pose, PoseStamped,
-    Quaternion, TFMessage, Time, Transform, TransformStamped,
+    DiagnosticArray, Header, JointState, KneeCalibration, LegJointAngles, ModelError, Point, Pose,
+    PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped,
 };
 use super::tracking::{Sample, TrackingState};
 use crate::measure::{Body, Measurer, TrackedPose};
 use crate::model::{pelvis_from_w, JOINT_NAMES};
-use crate::params::Settings;
+use crate::params::{Settings, Value};
 use crate::urdf::LinkTree;
 
 /// The URDF root: the default `foot_target_frame`, in which targets need no tracking.
@@ -34,6 +35,8 @@ pub struct Core {
     measurer: Measurer,
     /// The URDF's joints, for /tf and /tf_static.
     tree: LinkTree,
+    /// With `coupling.learn`: what the tracking teaches of this patient.
+    learner: Option<Learner>,
     gate: CommandGate,
     tracking: TrackingState,
     /// The node's name, which names its diagnostic statuses.
@@ -61,6 +64,13 @@ fn command_model(s: &Settings) -> Result<(CommandModel, Measurer, LinkTree), Cor
     Ok((model, measurer, tree))
 }
 
+fn learner(s: &Settings) -> Result<Option<Learner>, CoreError> {
+    if !s.node.learn {
+        return Ok(None);
+    }
+    Learner::new(&s.config).map(Some).map_err(CoreError::Model)
+}
+
 fn pose_msg(header: Header, t: &IsometryMatrix3<f64>) -> PoseStamped {
     let q = UnitQuaternion::from_rotation_matrix(&t.rotation);
     let p = t.translation.vector;
@@ -86,6 +96,7 @@ impl Core {
     pub fn new(settings: Settings, name: &str) -> Result<Self, CoreError> {
         let (model, measurer, tree) = command_model(&settings)?;
         Ok(Self {
+            learner: learner(&settings)?,
             tree,
             tracking: TrackingState::new(
                 settings.config.tracking.pairing_tolerance,
@@ -113,6 +124,13 @@ impl Core {
     /// targets until a command within them arrives.
     pub fn reconfigure(&mut self, settings: Settings) -> Result<(), CoreError> {
         let (model, measurer, tree) = command_model(&settings)?;
+        // Learning goes on across a change of a node limit, and starts again when the
+        // model it learns under changes.
+        if settings.config != self.settings.config
+            || settings.node.learn != self.settings.node.learn
+        {
+            self.learner = learner(&settings)?;
+        }
         self.tree = tree;
         self.tracking.reconfigure(
             settings.config.tracking.pairing_tolerance,
@@ -306,6 +324,11 @@ impl Core {
         self.samples.clear();
         self.tracking
             .push(body, pose, &self.measurer, &mut self.samples);
+        if let Some(l) = &mut self.learner {
+            for s in &self.samples {
+                l.update(s);
+            }
+        }
         self.samples
             .iter()
             .map(|s| {
@@ -330,6 +353,27 @@ impl Core {
             .collect()
     }
 
+    /// With learning on, once a second: the learned curves replace the configured ones in
+    /// `model_error`'s coupled error (commands keep the configured ones), and the estimate
+    /// to publish.
+    pub fn learn_tick(&mut self) -> Option<KneeCalibration> {
+        let l = self.learner.as_ref()?;
+        let e = l.estimate();
+        if let Some(c) = l.coupling(&e) {
+            self.measurer.set_coupling(c);
+        }
+        Some(l.message(&e, Time::now()))
+    }
+
+    /// The parameters `~/apply_calibration` would set, or why not.
+    pub fn calibration_request(&self) -> Result<Vec<(String, Value)>, String> {
+        let l = self.learner.as_ref().ok_or_else(|| {
+            "coupling.learn is false: nothing has been learned (set it true and sweep the leg)"
+                .to_owned()
+        })?;
+        l.parameters(&l.estimate())
+    }
+
     /// Staleness check: `Some(stale)` when tracking went stale or fresh again.
     pub fn tick(&mut self, now: Instant) -> Option<bool> {
         self.tracking.tick(now)
@@ -352,6 +396,12 @@ impl Core {
                     stale,
                     self.tracking.last_invalid,
                     &self.outputs,
+                ),
+                diagnostics::calibration_status(
+                    &self.name,
+                    self.learner
+                        .as_ref()
+                        .map(|l| (l.samples(), self.calibration_request())),
                 ),
             ],
         )
@@ -666,6 +716,44 @@ mod tests {
             (foot - nalgebra::Vector3::new(1.0, 2.0, 3.0 - 0.825)).norm() < 1e-12,
             "{foot}"
         );
+    }
+
+    #[test]
+    fn learning_reports_what_is_missing_and_never_moves_a_target() {
+        let mut s = settings(0.02);
+        s.node.learn = true;
+        let mut c = Core::new(s, "leg_dh").unwrap();
+        let now = Instant::now();
+        let before = c.on_angles(&angles(0.01), now).unwrap();
+        c.target_sent(true);
+        for k in 0..50 {
+            track(&mut c, k, "world", [0.0, 0.0, 0.0], ID, now);
+        }
+        let msg = c.learn_tick().unwrap();
+        assert_eq!(msg.samples, 50);
+        assert!(
+            !msg.hip_center_valid,
+            "a still leg determines no hip centre"
+        );
+        assert!(msg.status.starts_with("hip centre:"), "{}", msg.status);
+        let e = c.calibration_request().unwrap_err();
+        assert!(e.contains("SCoRE needs"), "{e}");
+        // The learned curves only change model_error; a command gives the same target.
+        let after = c.on_angles(&angles(0.01), sec(now, 1)).unwrap();
+        assert_eq!(before.pose, after.pose);
+        let d = c.diagnostics(now);
+        assert_eq!(d.status[2].name, "leg_dh: calibration");
+        assert!(
+            d.status[2].message.contains("not applicable yet"),
+            "{}",
+            d.status[2].message
+        );
+        // Off: nothing to apply, said so.
+        let c = core(0.02);
+        assert!(c
+            .calibration_request()
+            .unwrap_err()
+            .contains("coupling.learn is false"));
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub const ERROR: u8 = 2;
 /// on one `/diagnostics` stay apart.
 pub const COMMANDS: &str = "commands";
 pub const TRACKING: &str = "tracking";
+pub const CALIBRATION: &str = "calibration";
 
 /// What became of the samples an output was given. DDS refuses a sample when a matched
 /// reliable subscriber has left too many unacknowledged (a hung controller); the node then
@@ -174,6 +175,44 @@ pub fn tracking_status(
             kv("joint_states_not_sent", outputs.joint_states.not_sent),
             kv("tf_not_sent", outputs.tf.not_sent),
         ],
+    }
+}
+
+/// The calibration status: learning off, or how far the learning is (OK either way:
+/// an estimate that cannot be applied yet is not a fault).
+pub fn calibration_status(
+    node: &str,
+    learning: Option<(u64, Result<Vec<(String, crate::params::Value)>, String>)>,
+) -> DiagnosticStatus {
+    let (message, values) = match learning {
+        None => (
+            "learning off (coupling.learn false)".to_owned(),
+            vec![kv("learning", false)],
+        ),
+        Some((n, Ok(_))) => (
+            format!("learning: {n} samples; the estimate can be applied (~/apply_calibration)"),
+            vec![
+                kv("learning", true),
+                kv("samples", n),
+                kv("applicable", true),
+            ],
+        ),
+        Some((n, Err(why))) => (
+            format!("learning: {n} samples; not applicable yet: {why}"),
+            vec![
+                kv("learning", true),
+                kv("samples", n),
+                kv("applicable", false),
+                kv("missing", why),
+            ],
+        ),
+    };
+    DiagnosticStatus {
+        level: OK,
+        name: format!("{node}: {CALIBRATION}"),
+        message,
+        hardware_id: node.to_owned(),
+        values,
     }
 }
 

@@ -2,9 +2,9 @@
 //! needs its marker trait on each type it sends or receives.
 
 pub use crate::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, LegJointAngles, ModelError,
-    Point, Pose, PoseStamped, Quaternion, RosMessage, StringMsg, TFMessage, Time, Transform,
-    TransformStamped, Vector3,
+    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, KneeCalibration,
+    LegJointAngles, ModelError, Point, Pose, PoseStamped, Quaternion, RosMessage, StringMsg,
+    TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 
 macro_rules! ros2_message {
@@ -21,4 +21,20 @@ ros2_message!(
     PoseStamped,
     StringMsg,
     TFMessage,
+    KneeCalibration,
+    TriggerRequest,
+    TriggerResponse,
 );
+
+/// `std_srvs/srv/Trigger` request: empty, which the IDL makes one placeholder byte.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}

@@ -12,6 +12,7 @@ pub mod commands;
 pub mod core;
 pub mod diagnostics;
 pub mod goodbye;
+pub mod learning;
 pub mod messages;
 pub mod param_gate;
 pub mod ros;

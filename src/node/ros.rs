@@ -19,8 +19,8 @@ use super::args::RosArgs;
 use super::core::Core;
 use super::diagnostics::SendStats;
 use super::messages::{
-    DiagnosticArray, JointState, LegJointAngles, ModelError, PoseStamped, RosMessage, StringMsg,
-    TFMessage,
+    DiagnosticArray, JointState, KneeCalibration, LegJointAngles, ModelError, PoseStamped,
+    RosMessage, StringMsg, TFMessage, TriggerRequest, TriggerResponse,
 };
 use super::param_gate::{to_ros, Applied, ParamGate};
 use super::throttle::Throttle;
@@ -112,6 +112,7 @@ struct Names {
     diagnostics: String,
     tf: String,
     tf_static: String,
+    knee_calibration: String,
 }
 
 impl Names {
@@ -135,6 +136,7 @@ impl Names {
             diagnostics: r(&t.diagnostics),
             tf: r(&t.tf),
             tf_static: r(&t.tf_static),
+            knee_calibration: r(&t.knee_calibration),
         };
         let all = [
             ("topics.desired_joint_angles", &names.angles),
@@ -149,6 +151,7 @@ impl Names {
             ("topics.diagnostics", &names.diagnostics),
             ("topics.tf", &names.tf),
             ("topics.tf_static", &names.tf_static),
+            ("topics.knee_calibration", &names.knee_calibration),
         ];
         for (i, (k1, n1)) in all.iter().enumerate() {
             if let Some((k2, _)) = all[..i].iter().find(|(_, n2)| n2 == n1) {
@@ -194,6 +197,7 @@ struct Outputs {
     diagnostics: Publisher<DiagnosticArray>,
     tf: Publisher<TFMessage>,
     tf_static: Publisher<TFMessage>,
+    knee_calibration: Publisher<KneeCalibration>,
     /// Diagnostics cannot report their own failures; they are only logged.
     diagnostics_sends: RefCell<SendStats>,
 }
@@ -368,6 +372,7 @@ async fn run_async(
     let diag_topic = topic!(DiagnosticArray, &n.diagnostics, output_qos);
     let tf_topic = topic!(TFMessage, &n.tf, measure_qos);
     let tf_static_topic = topic!(TFMessage, &n.tf_static, latched_qos);
+    let calibration_topic = topic!(KneeCalibration, &n.knee_calibration, latched_qos);
 
     let angles_sub = node
         .create_subscription::<LegJointAngles>(&angles_topic, Some(command_qos.clone()))
@@ -406,9 +411,23 @@ async fn run_async(
         tf_static: node
             .create_publisher(&tf_static_topic, Some(latched_qos.clone()))
             .map_err(ros("publisher"))?,
+        knee_calibration: node
+            .create_publisher(&calibration_topic, Some(latched_qos.clone()))
+            .map_err(ros("publisher"))?,
         diagnostics_sends: RefCell::default(),
     };
     let servers = ParamServers::new(&mut node)?;
+    let service_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+    let apply_server: Server<TriggerRequest, TriggerResponse> = node
+        .create_server(
+            ServiceMapping::Enhanced,
+            &Name::new(&node.fully_qualified_name(), "apply_calibration")
+                .map_err(ros("service name"))?,
+            &ServiceTypeName::new("std_srvs", "Trigger"),
+            service_qos.clone(),
+            service_qos,
+        )
+        .map_err(ros("apply_calibration service"))?;
 
     let spinner = node.spinner().map_err(ros("spinner"))?;
     let spin = tokio::spawn(spinner.spin());
@@ -449,6 +468,9 @@ async fn run_async(
         let mut atomic_req = pin!(servers.atomic.receive_request_stream());
         let mut list_req = pin!(servers.list.receive_request_stream());
         let mut describe_req = pin!(servers.describe.receive_request_stream());
+        let mut apply_req = pin!(apply_server.receive_request_stream());
+        // The learned estimate: at most once a second, and only while learning.
+        let mut learn_timer = tokio::time::interval(Duration::from_secs(1));
         // Staleness is checked after every pose and, without poses, when the core says a
         // body will go stale (no polling: a running tracker costs no timer wake-ups).
         let far = || tokio::time::Instant::now() + Duration::from_secs(3600);
@@ -594,6 +616,46 @@ async fn run_async(
                 },
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
+                _ = learn_timer.tick() => if let Some(msg) = core.learn_tick() {
+                    if let Err(why) = send(&out.knee_calibration, msg) {
+                        tracing::warn!("knee_calibration not sent: {why}");
+                    }
+                },
+                Some(r) = apply_req.next() => if let Ok((id, _)) = r {
+                    // The estimate as one atomic parameter request, through the same gate
+                    // as any client's, so it shows on /parameter_events and in a dump.
+                    let response = match core.calibration_request() {
+                        Err(why) => TriggerResponse { success: false, message: why },
+                        Ok(request) => {
+                            let raw = request
+                                .iter()
+                                .map(|(name, v)| ros2_client::parameters::raw::Parameter {
+                                    name: name.clone(),
+                                    value: to_ros(v).into(),
+                                })
+                                .collect();
+                            let (result, a) = gate.set_atomically(raw);
+                            applied = a;
+                            TriggerResponse {
+                                success: result.successful,
+                                message: if result.successful {
+                                    format!(
+                                        "applied: {}",
+                                        request.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+                                    )
+                                } else {
+                                    result.reason
+                                },
+                            }
+                        }
+                    };
+                    if response.success {
+                        tracing::info!("apply_calibration: {}", response.message);
+                    } else {
+                        tracing::warn!("apply_calibration refused: {}", response.message);
+                    }
+                    logged_response("apply_calibration", apply_server.async_send_response(id, response).await);
+                },
                 Some(r) = get_req.next() => if let Ok((id, req)) = r {
                     let values = gate.get(&req.names);
                     logged_response("get_parameters", servers.get.async_send_response(id, rcl::GetParametersResponse { values }).await);
@@ -656,6 +718,7 @@ async fn run_async(
     let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
     drop(participant);
     drop(servers);
+    drop(apply_server);
     drop(out);
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
     drop(node);
