@@ -182,7 +182,7 @@ pub fn tracking_status(
 /// an estimate that cannot be applied yet is not a fault).
 pub fn calibration_status(
     node: &str,
-    learning: Option<(u64, Result<Vec<(String, crate::params::Value)>, String>)>,
+    learning: Option<(u64, Result<(), String>)>,
 ) -> DiagnosticStatus {
     let (message, values) = match learning {
         None => (
