@@ -401,7 +401,7 @@ impl Core {
                     &self.name,
                     self.learner
                         .as_ref()
-                        .map(|l| (l.samples(), self.calibration_request())),
+                        .map(|l| (l.samples(), self.calibration_request().map(|_| ()))),
                 ),
             ],
         )
