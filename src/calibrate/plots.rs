@@ -11,7 +11,7 @@ use crate::model::SlidingCurve;
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
 /// At most this many sample points per panel: the SVG stays small.
-const MAX_POINTS: usize = 4000;
+const MAX_POINTS: usize = 500;
 
 /// Three panels (sliding, medial, gap; mm) over flexion (deg).
 pub fn knee_translations(
