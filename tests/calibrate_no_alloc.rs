@@ -2,35 +2,12 @@
 //! all): a counting allocator watches this thread while they take 10,000 samples. Their
 //! memory is their fixed size.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
+#[path = "common/counting.rs"]
+mod counting;
+use counting::allocations;
 use leg_dh::calibrate::{HipCentre, KneeCurves, MAX_KNOTS};
 use leg_dh::measure::RigidPose;
 use nalgebra::{Rotation3, Vector3};
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 #[test]
 fn hip_centre_updates_and_estimate_do_not_allocate() {

@@ -1,27 +1,9 @@
 //! FK, the Jacobian and the URDF link transforms allocate nothing per call: a counting
 //! allocator watches this thread while they run 1,000 times.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting.rs"]
+mod counting;
+use counting::allocations;
 
 #[test]
 fn kinematics_calls_do_not_allocate() {
@@ -30,7 +12,7 @@ fn kinematics_calls_do_not_allocate() {
     let mut q =
         leg_dh::model::Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3])
             .to_dh();
-    let before = ALLOCATIONS.with(|c| c.get());
+    let before = allocations();
     let mut sink = 0.0;
     for i in 0..1000 {
         q.0[1] += 1e-4 * i as f64;
@@ -40,11 +22,11 @@ fn kinematics_calls_do_not_allocate() {
         sink += leg.knee_position(&q).z;
         sink += leg.foot_jacobian(&q)[(0, 1)];
     }
-    let after = ALLOCATIONS.with(|c| c.get());
+    let after = allocations();
     assert!(sink.is_finite());
     // The counter does see this thread's allocations.
     let boxed = std::hint::black_box(Box::new(sink));
-    assert!(ALLOCATIONS.with(|c| c.get()) > after && boxed.is_finite());
+    assert!(allocations() > after && boxed.is_finite());
     assert_eq!(
         after - before,
         0,
@@ -59,7 +41,7 @@ fn link_tree_transforms_do_not_allocate() {
     let tree = leg_dh::urdf::LinkTree::new(&leg, &limits);
     let mut anat =
         leg_dh::model::Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]);
-    let before = ALLOCATIONS.with(|c| c.get());
+    let before = allocations();
     let mut sink = 0.0;
     for i in 0..1000 {
         anat.0[4] += 1e-4 * i as f64;
@@ -70,7 +52,7 @@ fn link_tree_transforms_do_not_allocate() {
             sink += t.translation.x;
         }
     }
-    let after = ALLOCATIONS.with(|c| c.get());
+    let after = allocations();
     assert!(sink.is_finite());
     assert_eq!(
         after - before,

@@ -140,11 +140,21 @@ impl KneeCurves {
         }
         let mut grid = [0.0; MAX_KNOTS];
         grid[..len].copy_from_slice(knots);
-        Ok(Self {
+        Ok(Self::empty(len, grid, curves, DEFAULT_PRIOR_WEIGHT))
+    }
+
+    /// No samples yet.
+    fn empty(
+        len: usize,
+        knots: [f64; MAX_KNOTS],
+        prior: [[f64; MAX_KNOTS]; 3],
+        prior_weight: f64,
+    ) -> Self {
+        Self {
             len,
-            knots: grid,
-            prior: curves,
-            prior_weight: DEFAULT_PRIOR_WEIGHT,
+            knots,
+            prior,
+            prior_weight,
             diag: [0.0; MAX_KNOTS],
             off: [0.0; MAX_KNOTS],
             rhs: [[0.0; MAX_KNOTS]; 3],
@@ -157,7 +167,7 @@ impl KneeCurves {
             rejected: 0,
             lo: f64::INFINITY,
             hi: f64::NEG_INFINITY,
-        })
+        }
     }
 
     /// The prior's weight λ in samples per knot (default [`DEFAULT_PRIOR_WEIGHT`]).
@@ -179,25 +189,7 @@ impl KneeCurves {
 
     /// Forgets every sample; knots, prior and weight stay.
     pub fn reset(&mut self) {
-        let (knots, prior, weight) = (self.knots, self.prior, self.prior_weight);
-        *self = Self {
-            len: self.len,
-            knots,
-            prior,
-            prior_weight: weight,
-            diag: [0.0; MAX_KNOTS],
-            off: [0.0; MAX_KNOTS],
-            rhs: [[0.0; MAX_KNOTS]; 3],
-            sq: [0.0; 3],
-            per_knot: [0; MAX_KNOTS],
-            per_interval: [0; MAX_KNOTS],
-            below: 0,
-            above: 0,
-            samples: 0,
-            rejected: 0,
-            lo: f64::INFINITY,
-            hi: f64::NEG_INFINITY,
-        };
+        *self = Self::empty(self.len, self.knots, self.prior, self.prior_weight);
     }
 
     /// Adds one sample: knee flexion (rad) and the measured sliding, medial and gap (m).
