@@ -5,7 +5,7 @@
 # stamp: when the estimate was made; frame_id: empty (knots are joint values).
 std_msgs/Header header
 
-uint64 samples                       # tracking samples the estimate is made of
+uint64 samples                       # tracking samples learned from since learning (re)started
 
 # The knee translations as curves of knee flexion, on one knot grid (shape-preserving
 # cubics, flat outside the knots), as coupling.* parameters take them.
@@ -13,7 +13,8 @@ float64[] flexion_knots              # rad
 float64[] sliding_knots              # m, anterior tibial translation
 float64[] medial_knots               # m, medial tibial translation
 float64[] gap_knots                  # m, distraction
-uint64[] knot_samples                # samples nearest each knot
+uint64[] knot_samples                # samples nearest each knot, since the knee curves started
+                                     # under the current hip centre
 bool[] prior_only                    # true where no sample is near: the knot keeps the configured curve
 float64 flexion_covered_min          # rad
 float64 flexion_covered_max          # rad
@@ -21,7 +22,8 @@ float64 sliding_rms                  # m, RMS residual of the fitted sliding
 float64 medial_rms                   # m
 float64 gap_rms                      # m
 
-# The hip centre by SCoRE, in the pelvis body's frame (calibration.pelvis.hip_center).
+# The hip centre by SCoRE, in the pelvis body's frame (calibration.pelvis.hip_center): the one
+# the knee curves are learned under and applying would set, within 0.5 mm of the latest estimate.
 bool hip_center_valid                # false while the hip motion cannot determine it
 geometry_msgs/Point hip_center       # m
 float64 hip_rms_residual             # m

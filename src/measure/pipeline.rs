@@ -114,6 +114,11 @@ impl Measurer {
         &self.coupling
     }
 
+    /// The same measurement with another hip centre (pelvis body frame), e.g. a learned one.
+    pub fn set_hip_center(&mut self, hip_center: Vector3<f64>) {
+        self.calibration.hip_center = hip_center;
+    }
+
     /// The same measurement with other coupling curves (e.g. learned ones).
     pub fn set_coupling(&mut self, coupling: KneeCoupling) {
         self.coupling = coupling;

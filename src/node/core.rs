@@ -357,7 +357,11 @@ impl Core {
     /// `model_error`'s coupled error (commands keep the configured ones), and the estimate
     /// to publish.
     pub fn learn_tick(&mut self) -> Option<KneeCalibration> {
-        let l = self.learner.as_ref()?;
+        let l = self.learner.as_mut()?;
+        if let Some(hip) = l.new_hip() {
+            self.measurer.set_hip_center(hip);
+            l.relearn(&self.measurer);
+        }
         let e = l.estimate();
         if let Some(c) = l.coupling(&e) {
             self.measurer.set_coupling(c);
@@ -735,7 +739,7 @@ mod tests {
             !msg.hip_center_valid,
             "a still leg determines no hip centre"
         );
-        assert!(msg.status.starts_with("hip centre:"), "{}", msg.status);
+        assert!(msg.status.contains("SCoRE needs"), "{}", msg.status);
         let e = c.calibration_request().unwrap_err();
         assert!(e.contains("SCoRE needs"), "{e}");
         // The learned curves only change model_error; a command gives the same target.

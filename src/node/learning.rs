@@ -4,24 +4,49 @@
 //! changes a foot target: the estimate only becomes parameters through
 //! [`Learner::parameters`], which the node applies through its parameter gate.
 //!
-//! The knee curves are learned with the configured hip centre (the one the measurement
-//! runs with). Applying moves both; learning then starts again over the new model, so a
-//! further sweep refines the curves under the new hip centre.
+//! The knee translations are measured relative to the femoral frame, which hangs from the
+//! hip centre, so curves learned under one hip centre do not fit another. Once SCoRE
+//! determines the hip centre (or it moves by more than [`HIP_RESTART`] from the one in
+//! use), the node measures with it and the knee curves are learned again under it, from
+//! the last [`REPLAY`] samples kept for this: the estimate that can be applied is always
+//! one consistent pair, without waiting for another sweep.
 
 use crate::calibrate::{knot_grid, CalibrationError, HipCentre, KneeCurves, KneeEstimate};
 use crate::config::LegConfig;
-use crate::measure::Sample;
-use crate::model::{Joint, KneeCoupling};
+use std::collections::VecDeque;
+
+use crate::measure::{Measurer, RigidPose, Sample};
+use crate::model::{Anatomical, Joint, KneeCoupling};
 use crate::msgs::{Header, KneeCalibration, Point, Time};
 use crate::params::Value;
 
 /// The flexion a sweep must cover before its curves may be applied (as `calibrate`).
 pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
+/// A learned hip centre this far from the one in use restarts the knee curves under it.
+pub const HIP_RESTART: f64 = 0.5e-3;
+/// Samples kept to learn the knee curves again under a new hip centre: 34 s at 120 Hz,
+/// a few sweeps of the knee. Allocated once.
+pub const REPLAY: usize = 4096;
+
+fn update_knee(knee: &mut KneeCurves, a: &Anatomical) {
+    knee.update(
+        a.get(Joint::KneeFlexion),
+        [
+            a.get(Joint::KneeSliding),
+            a.get(Joint::KneeMedial),
+            a.get(Joint::KneeGap),
+        ],
+    );
+}
 
 #[derive(Debug)]
 pub struct Learner {
     hip: HipCentre,
     knee: KneeCurves,
+    /// The hip centre the knee curves are being learned under (pelvis body frame).
+    hip_in_use: nalgebra::Vector3<f64>,
+    /// The latest samples' pelvis, femur and tibia poses.
+    recent: VecDeque<[RigidPose; 3]>,
 }
 
 impl Learner {
@@ -37,32 +62,51 @@ impl Learner {
         Ok(Self {
             hip: HipCentre::new(),
             knee,
+            hip_in_use: config.calibration.hip_center,
+            recent: VecDeque::with_capacity(REPLAY),
         })
+    }
+
+    /// The hip centre to measure with: `Some` when SCoRE's estimate has moved away from the
+    /// one in use, which then becomes it. The caller measures with it from now on and hands
+    /// that measurer to [`Learner::relearn`].
+    pub fn new_hip(&mut self) -> Option<nalgebra::Vector3<f64>> {
+        let h = self.hip.estimate().ok()?.in_pelvis;
+        if (h - self.hip_in_use).norm() <= HIP_RESTART {
+            return None;
+        }
+        self.hip_in_use = h;
+        Some(h)
+    }
+
+    /// The knee curves learned again from the kept samples, measured by `measurer`.
+    pub fn relearn(&mut self, measurer: &Measurer) {
+        self.knee.reset();
+        for [p, f, t] in &self.recent {
+            if let Ok(m) = measurer.measure(p, f, t) {
+                update_knee(&mut self.knee, &m.angles);
+            }
+        }
     }
 
     /// One measured sample: O(1), no allocation.
     pub fn update<T>(&mut self, s: &Sample<T>) {
         self.hip.update(&s.pelvis, &s.femur);
-        let a = &s.measurement.angles;
-        self.knee.update(
-            a.get(Joint::KneeFlexion),
-            [
-                a.get(Joint::KneeSliding),
-                a.get(Joint::KneeMedial),
-                a.get(Joint::KneeGap),
-            ],
-        );
+        update_knee(&mut self.knee, &s.measurement.angles);
+        if self.recent.len() == REPLAY {
+            self.recent.pop_front();
+        }
+        self.recent.push_back([s.pelvis, s.femur, s.tibia]);
     }
 
+    /// Tracking samples learned from (the knee curves count theirs per knot).
     pub fn samples(&self) -> u64 {
-        self.knee.samples()
+        self.hip.samples()
     }
 
-    /// The learned curves, once any sample has been seen.
+    /// The learned curves (the prior where no sample has been).
     pub fn coupling(&self, e: &KneeEstimate) -> Option<KneeCoupling> {
-        (e.samples > 0)
-            .then(|| KneeCoupling::new(&e.knots, [&e.curves[0], &e.curves[1], &e.curves[2]]).ok())
-            .flatten()
+        KneeCoupling::new(&e.knots, [&e.curves[0], &e.curves[1], &e.curves[2]]).ok()
     }
 
     pub fn estimate(&self) -> KneeEstimate {
@@ -71,17 +115,17 @@ impl Learner {
 
     /// What applying would set, or why it cannot be applied yet.
     pub fn parameters(&self, e: &KneeEstimate) -> Result<Vec<(String, Value)>, String> {
-        let hip = self
-            .hip
+        self.hip
             .estimate()
-            .map_err(|e: CalibrationError| format!("hip centre: {e}"))?;
+            .map_err(|e: CalibrationError| e.to_string())?;
         e.require_coverage(MIN_FLEXION_SPAN_DEG.to_radians())
-            .map_err(|e| format!("knee curves: {e}"))?;
+            .map_err(|e| format!("knee curves (under the learned hip centre): {e}"))?;
+        let hip_in_use = self.hip_in_use;
         let v = |xs: &[f64]| Value::Doubles(xs.to_vec());
         Ok(vec![
             (
                 "calibration.pelvis.hip_center".into(),
-                v(hip.in_pelvis.as_slice()),
+                v(hip_in_use.as_slice()),
             ),
             ("coupling.flexion_knots".into(), v(&e.knots)),
             ("coupling.sliding_knots".into(), v(&e.curves[0])),
@@ -99,7 +143,9 @@ impl Learner {
         };
         let (lo, hi) = e.coverage.unwrap_or((f64::NAN, f64::NAN));
         let (valid, centre, rms, rom) = match &hip {
-            Ok(h) => (true, h.in_pelvis, h.rms_residual, h.range_of_motion),
+            // The one applying would set (the knee curves are learned under it); SCoRE's
+            // latest estimate is within HIP_RESTART of it.
+            Ok(h) => (true, self.hip_in_use, h.rms_residual, h.range_of_motion),
             Err(_) => (
                 false,
                 nalgebra::Vector3::repeat(f64::NAN),
@@ -112,7 +158,7 @@ impl Learner {
                 stamp,
                 frame_id: String::new(),
             },
-            samples: e.samples,
+            samples: self.samples(),
             flexion_knots: e.knots.clone(),
             sliding_knots: e.curves[0].clone(),
             medial_knots: e.curves[1].clone(),
