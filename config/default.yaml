@@ -31,11 +31,11 @@ leg_dh:
         lower: -0.13962634015954636   # Lower limit of knee_varus (+-8 deg; ~0 below 10 deg flexion (anatomy, not a rule)); the straight leg (0) must lie inside (rad, [-3.141592653589793, 3.141592653589793])
         upper: 0.13962634015954636   # Upper limit of knee_varus (+-8 deg; ~0 below 10 deg flexion (anatomy, not a rule)); the straight leg (0) must lie inside (rad, [-3.141592653589793, 3.141592653589793])
       knee_medial:
-        lower: -0.002   # Lower limit of knee_medial (medial tibial translation; magnitude assumed); the straight leg (0) must lie inside (m, [-0.02, 0.02])
-        upper: 0.002   # Upper limit of knee_medial (medial tibial translation; magnitude assumed); the straight leg (0) must lie inside (m, [-0.02, 0.02])
+        lower: -0.002   # Lower limit of knee_medial (medial tibial translation; magnitude assumed); the straight leg (0) must lie inside (m, [-0.05, 0.05])
+        upper: 0.002   # Upper limit of knee_medial (medial tibial translation; magnitude assumed); the straight leg (0) must lie inside (m, [-0.05, 0.05])
       knee_gap:
-        lower: 0.0   # Lower limit of knee_gap (distraction; magnitude approximate); the straight leg (0) must lie inside (m, [-0.02, 0.02])
-        upper: 0.003   # Upper limit of knee_gap (distraction; magnitude approximate); the straight leg (0) must lie inside (m, [-0.02, 0.02])
+        lower: 0.0   # Lower limit of knee_gap (distraction; magnitude approximate); the straight leg (0) must lie inside (m, [-0.05, 0.05])
+        upper: 0.003   # Upper limit of knee_gap (distraction; magnitude approximate); the straight leg (0) must lie inside (m, [-0.05, 0.05])
       knee_rotation:
         lower: -0.6108652381980153   # Lower limit of knee_rotation (-35 deg (external) .. 30 deg (internal)); the straight leg (0) must lie inside (rad, [-3.141592653589793, 3.141592653589793])
         upper: 0.5235987755982988   # Upper limit of knee_rotation (-35 deg (external) .. 30 deg (internal)); the straight leg (0) must lie inside (rad, [-3.141592653589793, 3.141592653589793])

@@ -349,10 +349,10 @@ const JOINT_DEFAULTS: [(f64, f64, f64, &str); JOINT_COUNT] = [
     (
         -0.002,
         0.002,
-        0.02,
+        0.05,
         "medial tibial translation; magnitude assumed",
     ),
-    (0.0, 0.003, 0.02, "distraction; magnitude approximate"),
+    (0.0, 0.003, 0.05, "distraction; magnitude approximate"),
     (-35.0, 30.0, PI, "-35 deg (external) .. 30 deg (internal)"),
 ];
 
