@@ -6,9 +6,7 @@
 //!
 //! Run: `cargo bench --bench calibrate -- --warm-up-time 1 --measurement-time 3`
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use leg_dh::calibrate::{HipCentre, KneeCurves};
@@ -18,29 +16,16 @@ use leg_dh::model::Joint;
 use leg_dh::node::learning::Learner;
 use leg_dh::sim::{Preset, Session, SimOptions};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../tests/common/counting.rs"]
+mod counting;
 
 /// Allocations per call of `f` over `n` calls.
 fn allocations_per_call(label: &str, n: usize, mut f: impl FnMut(usize)) {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting::allocations();
     for i in 0..n {
         f(i);
     }
-    let per_call = (ALLOCATIONS.load(Ordering::Relaxed) - before) as f64 / n as f64;
+    let per_call = (counting::allocations() - before) as f64 / n as f64;
     println!("allocations per call, {label}: {per_call}");
 }
 

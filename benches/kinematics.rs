@@ -3,40 +3,25 @@
 //!
 //! Run: `cargo bench --bench kinematics`
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use leg_dh::config::LegConfig;
 use leg_dh::model::{Anatomical, LegFrames};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../tests/common/counting.rs"]
+mod counting;
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/leg_9dof.urdf");
 const POSE: [f64; 10] = [0.01, 0.5, 0.1, 0.2, 1.0, 0.01, 0.05, 0.001, 0.002, 0.1];
 
 fn allocations_per_call(label: &str, mut f: impl FnMut()) {
     const N: usize = 10_000;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting::allocations();
     for _ in 0..N {
         f();
     }
-    let per_call = (ALLOCATIONS.load(Ordering::Relaxed) - before) as f64 / N as f64;
+    let per_call = (counting::allocations() - before) as f64 / N as f64;
     println!("allocations per call, {label}: {per_call}");
 }
 
