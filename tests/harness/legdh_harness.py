@@ -88,6 +88,27 @@ def next_domain_id() -> int:
     return 1 + (base + _domain_counter[0]) % 232
 
 
+def play_bag(harness, bag, linger, timeout):
+    """Plays `bag` with bag_player.py on the harness's domain; its JSON summary (the last
+    `{...}` line), or an assertion naming the player's exit code and output."""
+    import json
+    import sys
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(harness.domain_id))
+    player = subprocess.Popen([sys.executable, str(ROOT / "tests" / "harness" / "bag_player.py"),
+                               str(bag), "--linger", str(linger)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        out, err = player.communicate(timeout=timeout)
+    finally:
+        if player.poll() is None:
+            player.kill()
+            player.communicate()
+    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+    assert player.returncode == 0 and lines, f"player rc {player.returncode}\n{out}\n{err}"
+    return json.loads(lines[-1])
+
+
 def wait_until(pred, timeout, period=0.005):
     deadline = time.monotonic() + timeout
     while True:

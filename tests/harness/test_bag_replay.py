@@ -10,9 +10,7 @@ component, norm, bound and measured angle within 1e-9.
 
 import csv
 import importlib.util
-import json
 import subprocess
-import sys
 
 import pytest
 
@@ -86,19 +84,7 @@ def test_live_model_error_matches_offline_replay(harness, node_factory, session,
     node = node_factory(session["yaml"], extra_args=("-p", "tracking_timeout:=1.0"))
     harness.handshake(inputs=("pelvis", "femur", "tibia"), outputs=("model_error",))
     col = harness.col["model_error"]
-    env = dict(lh.os.environ, ROS_DOMAIN_ID=str(harness.domain_id))
-    player = subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"),
-                               str(session[which]), "--linger", "1.0"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        out, err = player.communicate(timeout=DURATION + 60)
-    finally:
-        if player.poll() is None:
-            player.kill()
-            player.communicate()
-    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
-    assert player.returncode == 0 and lines, f"player rc {player.returncode}\n{out}\n{err}"
-    summary = json.loads(lines[-1])
+    summary = lh.play_bag(harness, session[which], 1.0, DURATION + 60)
     print(f"player ({which}): {summary}")
     col.wait_count(len(rows), 5.0)
     lh.time.sleep(0.3)

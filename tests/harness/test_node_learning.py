@@ -20,10 +20,8 @@ Checked:
 """
 
 import csv
-import json
 import math
 import subprocess
-import sys
 import time
 
 import pytest
@@ -138,19 +136,8 @@ def test_live_learning_reaches_the_offline_calibration(harness, node_factory, se
     assert not early.success and "hip centre" in early.message, early.message
 
     errors = harness.col["model_error"]
-    env = dict(lh.os.environ, ROS_DOMAIN_ID=str(harness.domain_id))
-    player = subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"),
-                               str(session["bag"]), "--linger", "0.5"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        out, err = player.communicate(timeout=DURATION + 60)
-    finally:
-        if player.poll() is None:
-            player.kill()
-            player.communicate()
-    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
-    assert player.returncode == 0 and lines, f"player rc {player.returncode}\n{out}\n{err}"
-    print(f"player: {json.loads(lines[-1])}")
+    summary = lh.play_bag(harness, session["bag"], 0.5, DURATION + 60)
+    print(f"player: {summary}")
     total = DURATION * RATE
     errors.wait_count(total, 5.0)
     # The estimate of every sample: once a second, so within ~2 s of the last pose.
