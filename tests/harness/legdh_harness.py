@@ -196,6 +196,13 @@ class NodeProcess:
     def stderr_text(self):
         return self.stderr_path.read_text(errors="replace") if self.stderr_path else ""
 
+    def wait_up(self, timeout=10.0):
+        """Until the node logs that it is up (its participant and endpoints exist)."""
+        if not wait_until(lambda: " up (domain " in self.stderr_text() or not self.running(), timeout):
+            raise TimeoutError(f"{self.name} not up within {timeout} s\n{self.logs()}")
+        assert self.running(), f"{self.name} exited with {self.proc.returncode}\n{self.logs()}"
+        return self
+
     @classmethod
     def kill_all(cls):
         for n in list(cls.live):
@@ -386,7 +393,11 @@ class Harness:
         if not wait_until(ok, timeout):
             state = {k: self.pub[k].get_subscription_count() for k in inputs}
             state.update({k: self.sub[k].get_publisher_count() for k in outputs})
-            raise TimeoutError(f"no handshake with the node within {timeout} s: {state}")
+            seen = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces())
+            sockets = subprocess.run(["ss", "-uanp"], capture_output=True, text=True).stdout
+            raise TimeoutError(f"{self.node.get_name()}: no handshake with the node within {timeout} s: "
+                               f"{state}; nodes in domain {self.domain_id}'s graph: {seen}\n"
+                               f"UDP sockets in this namespace:\n{sockets}")
         # Matched on both sides of each endpoint pair; the 50 ms heartbeat profile repairs the
         # rest. A short settle keeps the first sample from racing the remote reader's match.
         time.sleep(0.1)

@@ -59,8 +59,9 @@ def two_legs(dds_ok, domain_id, node_factory, tmp_path):
     shared.write_text(SHARED)
     harnesses = {}
     try:
+        # One participant at a time: each node is up before the next one joins the domain.
         for name in LEGS:
-            node_factory(shared, extra_args=("-r", f"__ns:=/{name}", "-r", f"__node:={name}"), name=name)
+            node_factory(shared, extra_args=("-r", f"__ns:=/{name}", "-r", f"__node:={name}"), name=name).wait_up()
         for name in LEGS:
             harnesses[name] = lh.Harness(domain_id, name=f"legdh_{name}", topics=lh.ns_topics(f"/{name}"),
                                          collect=("foot_target", "diagnostics"))
