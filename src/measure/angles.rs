@@ -1,4 +1,5 @@
-//! Segment frames from tracked points and the Cardan (x-y-z) angles of SPEC eqs 14–19.
+//! Segment frames from tracked points and the Cardan (x-y-z) angles of the paper's eqs
+//! 14–19, corrected as docs/model.md §6 states.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -22,7 +23,7 @@ pub fn xyz(r: &Matrix3<f64>) -> (f64, f64, f64) {
 }
 
 /// The segment frame [x y z] with z along `proximal − distal` and x the ML axis made
-/// orthogonal to it (SPEC: "Femoral frame C", "Tibial frame T").
+/// orthogonal to it (docs/model.md §6, "Segment frames").
 pub fn segment_frame(
     segment: &'static str,
     proximal: &Vector3<f64>,
@@ -76,6 +77,32 @@ mod tests {
             let (ga, gb, gc) = xyz(r.matrix());
             prop_assert!((ga - a).abs() < 1e-12 && (gb - b).abs() < 1e-12 && (gc - c).abs() < 1e-12);
         }
+    }
+
+    /// docs/model.md §6.2: eq. 13's half-turn about the bisector of the two segment
+    /// vectors maps the femur onto the tibia and gets flexion and varus, but its axial
+    /// angle is a spurious ≈180°, while the full frames carry the knee's real twist.
+    #[test]
+    fn half_turn_about_the_bisector_gets_flexion_and_varus_but_not_the_twist() {
+        let (flexion, varus, twist) = (60f64.to_radians(), 5f64.to_radians(), 10f64.to_radians());
+        let c_r_t = Rotation3::from_axis_angle(&Vector3::x_axis(), -flexion)
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), varus)
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), twist);
+        let v_f = Vector3::z();
+        let v_t = c_r_t * Vector3::z();
+        let t = v_f + v_t;
+        let half_turn = 2.0 * t * t.transpose() / t.dot(&t) - Matrix3::identity();
+        assert!((half_turn * v_f - v_t).norm() < 1e-12);
+        let (a, b, c) = xyz(&half_turn);
+        assert!((a + flexion).abs() < 1e-12, "flexion {}", -a.to_degrees());
+        assert!((b - varus).abs() < 1e-12, "varus {}", b.to_degrees());
+        assert!(
+            (c.abs() - std::f64::consts::PI).abs() < 5f64.to_radians(),
+            "axial angle {}°",
+            c.to_degrees()
+        );
+        let (_, _, frames_twist) = xyz(c_r_t.matrix());
+        assert!((frames_twist - twist).abs() < 1e-12);
     }
 
     #[test]
