@@ -117,6 +117,29 @@ def vm_rss_kib(pid):
     raise RuntimeError(f"no VmRSS for pid {pid}")
 
 
+def rss_by_mapping(pid):
+    """{mapping: Rss KiB} from /proc/PID/smaps: [heap], [stack], anonymous (malloc's
+    per-thread arenas and thread stacks) or the file, to say where growth lives."""
+    out, name = {}, None
+    with open(f"/proc/{pid}/smaps") as f:
+        for line in f:
+            first = line.split(maxsplit=1)[0]
+            if not first.endswith(":"):  # a mapping's header line: range perms offset dev inode [path]
+                parts = line.split(maxsplit=5)
+                name = parts[5].strip() if len(parts) == 6 else "[anon]"
+            elif first == "Rss:":
+                out[name] = out.get(name, 0) + int(line.split()[1])
+    return out
+
+
+def cpu_ticks():
+    """(busy, steal, total) clock ticks of the whole machine from /proc/stat."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:]]
+    idle = v[3] + v[4]
+    return sum(v) - idle, v[7], sum(v)
+
+
 def rss_at(samples, t):
     """The RSS sample nearest to t seconds."""
     return min(samples, key=lambda s: abs(s[0] - t))
@@ -176,6 +199,8 @@ def main():
 
         pid = node.pid
         cpu0 = bl.proc_stat(pid)[0]
+        machine0 = cpu_ticks()
+        maps_base = None
         rss = []        # (s since start, VmRSS KiB)
         minutes = []    # per-minute node CPU, load
         sent_poses = 0
@@ -201,6 +226,8 @@ def main():
             sent_poses += 1
             if i % rss_every == 0:
                 rss.append(((time.perf_counter_ns() - start) / 1e9, vm_rss_kib(pid)))
+                if maps_base is None and rss[-1][0] >= (60.0 if args.minutes >= 2 else 10.0):
+                    maps_base = rss_by_mapping(pid)
             if (k + 1) % int(2 * RATE * 60) == 0:
                 now, cpu = time.perf_counter_ns(), bl.proc_stat(pid)[0]
                 minutes.append({"cpu_percent": 100 * (cpu - last_minute[1]) / ((now - last_minute[0]) / 1e9),
@@ -214,6 +241,8 @@ def main():
                       f"load {minutes[-1]['loadavg'][0]:.2f}", flush=True)
         end_s = (time.perf_counter_ns() - start) / 1e9
         rss.append((end_s, vm_rss_kib(pid)))
+        maps_end = rss_by_mapping(pid)
+        machine1 = cpu_ticks()
         lh.wait_until(lambda: not targets.sent and tracking_stamps <= errors.seen, 3.0)
         time.sleep(0.2)  # a late duplicate would arrive now
         load_end = os.getloadavg()
@@ -239,6 +268,11 @@ def main():
         drift = p["last"]["p99"] / p["first"]["p99"] - 1.0
         ok_lat = drift <= P99_DRIFT
 
+        maps_base = maps_base or {}
+        maps_growth = {k: maps_end.get(k, 0) - maps_base.get(k, 0) for k in set(maps_base) | set(maps_end)}
+        maps_growth = dict(sorted(((k, v) for k, v in maps_growth.items() if v), key=lambda kv: -abs(kv[1])))
+        ticks = [b - a for a, b in zip(machine0, machine1)]
+        machine = {"busy_percent": 100 * ticks[0] / ticks[2], "steal_percent": 100 * ticks[1] / ticks[2]}
         statuses = lh.diag_statuses(diag.last) if diag.last is not None else []
         node_counts = {s["name"]: s["values"] for s in statuses}
         out = {
@@ -253,7 +287,8 @@ def main():
             "rss": {"baseline_s": rss_base[0], "baseline_kib": rss_base[1], "end_s": rss_end[0],
                     "end_kib": rss_end[1], "growth_kib": growth, "min_kib": min(r for _, r in rss),
                     "max_kib": max(r for _, r in rss), "slope_kib_per_min": slope_kib_per_min(rss, base_t),
-                    "samples": rss},
+                    "samples": rss, "growth_by_mapping_kib": maps_growth},
+            "machine_cpu": machine,
             "latency_ms": p, "p99_drift": drift,
             "per_minute": [{"minute": i + 1, "answers": len(v), "p50_ms": bl.percentile(sorted(v), 0.5),
                             "p99_ms": bl.percentile(sorted(v), 0.99), "max_ms": max(v) if v else None,
@@ -282,6 +317,9 @@ def main():
              f"last {p['last']['p50']:.3f}/{p['last']['p99']:.3f} ms: {100 * drift:+.1f} %", "<= +20 %",
              verdict[ok_lat]],
         ], ["criterion", "figure", "target", "verdict"])
+        print("RSS growth by mapping (KiB): " + (", ".join(f"{k} {v:+d}" for k, v in maps_growth.items()) or "none"))
+        print(f"machine during the run: both cores {machine['busy_percent']:.0f} % busy, "
+              f"steal {machine['steal_percent']:.2f} %")
         print(f"load average (1/5/15 min) at start {' '.join(f'{x:.2f}' for x in load_start)}, "
               f"at end {' '.join(f'{x:.2f}' for x in load_end)}; node CPUs {out['node_cpus'] or 'all'}, "
               f"harness CPUs {out['harness_cpus']}; node alive at end: {alive}")
