@@ -225,6 +225,9 @@ def main():
             tracking_stamps.add(stamp)
             sent_poses += 1
             if i % rss_every == 0:
+                if not node.running():
+                    print(f"the node exited ({node.proc.returncode}) after {i} commands\n{node.logs()}", flush=True)
+                    break
                 rss.append(((time.perf_counter_ns() - start) / 1e9, vm_rss_kib(pid)))
                 if maps_base is None and rss[-1][0] >= (60.0 if args.minutes >= 2 else 10.0):
                     maps_base = rss_by_mapping(pid)
@@ -239,6 +242,9 @@ def main():
                       f"p99 {bl.percentile(lat, 0.99):.3f} ms, {len(errors.seen)} model_errors so far, "
                       f"RSS {minutes[-1]['rss_kib'] / 1024:.2f} MiB, node CPU {minutes[-1]['cpu_percent']:.2f} %, "
                       f"load {minutes[-1]['loadavg'][0]:.2f}", flush=True)
+        if not node.running():
+            print(f"the node is not running ({node.proc.returncode})\n{node.logs()}")
+            return 1
         end_s = (time.perf_counter_ns() - start) / 1e9
         rss.append((end_s, vm_rss_kib(pid)))
         maps_end = rss_by_mapping(pid)
