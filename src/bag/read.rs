@@ -15,8 +15,17 @@
 //! (`compression_mode` in `metadata.yaml`, files named `*.mcap.zstd`) wraps the MCAP
 //! rather than its chunks and is refused with a [`BagError::Metadata`] naming the mode.
 //!
-//! Files are streamed (a 1 MiB buffer and one chunk at a time), so memory follows what
-//! is decoded, not the size of the bag.
+//! Files are streamed, so memory follows what is decoded, not the size of the bag. Every
+//! length or count the file states is checked against the bytes present before anything is
+//! allocated for it: the summary's CRC is checked before any of its numbers is used (and
+//! message counts only ever compare, never size a buffer); each summary chunk index must
+//! lie inside the data section and decompress at most [`MAX_COMPRESSION_RATIO`] times its
+//! compressed size; no read request goes past the end of the file; and no record may be
+//! longer than the largest chunk the summary indexes (compressed or not) or the summary
+//! itself (the file's length when it has no chunk index). So beyond the decoded messages,
+//! reading a file takes at most about 4x its largest chunk (its compressed bytes buffered
+//! twice over while read, and one decompressed copy) plus a 1 MiB read buffer; a damaged
+//! chunk size or record length is refused as [`BagError::Corrupt`] rather than allocated.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fs::File;
@@ -24,7 +33,10 @@ use std::io::{BufReader, Read, Seek};
 use std::path::{Path, PathBuf};
 
 use mcap::read::Summary;
-use mcap::sans_io::{LinearReaderOptions, SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+use mcap::sans_io::{
+    LinearReaderOptions, MessageReadEvent, MessageReader, SummaryReadEvent, SummaryReader,
+    SummaryReaderOptions,
+};
 use mcap::{Channel, McapError};
 
 use super::error::BagError;
@@ -54,7 +66,18 @@ struct BagFile {
     path: PathBuf,
     len: u64,
     summary: Option<Summary>,
+    /// The longest record the data section may hold (see the module doc).
+    record_limit: u64,
 }
+
+/// The most a chunk may expand when decompressed. lz4 cannot exceed 255:1; zstd can, but
+/// only on degenerate data (long runs of one byte), never on recorded messages, whose
+/// chunks compress a few times at most.
+pub const MAX_COMPRESSION_RATIO: u64 = 1024;
+
+/// The footer record (opcode, length, summary start, summary offset start, CRC) and the
+/// end magic.
+const FOOTER_AND_MAGIC: u64 = 1 + 8 + 8 + 8 + 4 + 8;
 
 /// The `.mcap` files of `path`, in reading order.
 pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
@@ -168,8 +191,30 @@ fn open_files(path: &Path) -> Result<Vec<BagFile>, BagError> {
                 .metadata()
                 .map_err(|source| io_error(&p, source))?
                 .len();
-            let summary = read_summary(&mut file, len)
-                .map_err(|e| mcap_error(&p, "reading the footer and summary", e))?;
+            let what = "reading the footer and summary";
+            let summary_len = check_summary(&mut file, len).map_err(|e| match e {
+                SummaryFault::Mcap(e) => mcap_error(&p, what, e),
+                SummaryFault::Bad(detail) => BagError::Corrupt {
+                    path: p.display().to_string(),
+                    what: what.to_owned(),
+                    detail,
+                },
+            })?;
+            let summary = match summary_len {
+                Some(summary_len) => read_summary(&mut file, len, summary_len)
+                    .map_err(|e| mcap_error(&p, what, e))?,
+                None => None,
+            };
+            let record_limit = match &summary {
+                Some(s) => record_limit(s, len, summary_len.unwrap_or(len)).map_err(|detail| {
+                    BagError::Corrupt {
+                        path: p.display().to_string(),
+                        what: "checking the summary's chunk indexes".to_owned(),
+                        detail,
+                    }
+                })?,
+                None => len,
+            };
             if let Some(s) = &summary {
                 if let Some(ci) = s
                     .chunk_indexes
@@ -186,16 +231,139 @@ fn open_files(path: &Path) -> Result<Vec<BagFile>, BagError> {
                 path: p,
                 len,
                 summary,
+                record_limit,
             })
         })
         .collect()
 }
 
-fn read_summary(file: &mut File, len: u64) -> Result<Option<Summary>, McapError> {
+enum SummaryFault {
+    Mcap(McapError),
+    Bad(String),
+}
+
+impl From<std::io::Error> for SummaryFault {
+    fn from(e: std::io::Error) -> Self {
+        Self::Mcap(McapError::Io(e))
+    }
+}
+
+/// Checks the footer and the summary's CRC, which covers the summary section and the
+/// footer up to the CRC field; returns the summary section's length (`None`: the file
+/// has no summary). A summary is then only parsed once it is known intact (or written
+/// without a CRC), so a damaged count or length in it cannot size anything.
+fn check_summary(file: &mut File, len: u64) -> Result<Option<u64>, SummaryFault> {
+    use std::io::SeekFrom;
+    // The start magic, a header record (at least opcode, length, two empty strings) and
+    // the footer with the end magic.
+    if len < 8 + 9 + 8 + FOOTER_AND_MAGIC {
+        return Err(SummaryFault::Mcap(McapError::UnexpectedEof));
+    }
+    let footer_start = len - FOOTER_AND_MAGIC;
+    let mut footer = [0u8; FOOTER_AND_MAGIC as usize];
+    file.seek(SeekFrom::Start(footer_start))?;
+    file.read_exact(&mut footer)?;
+    if footer[29..] != mcap::MAGIC[..] {
+        return Err(SummaryFault::Mcap(McapError::BadMagic));
+    }
+    let u64_at = |i: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&footer[i..i + 8]);
+        u64::from_le_bytes(b)
+    };
+    if footer[0] != 0x02 || u64_at(1) != 20 {
+        return Err(SummaryFault::Bad(
+            "the footer record before the end magic is malformed".into(),
+        ));
+    }
+    let summary_start = u64_at(9);
+    let summary_offset_start = u64_at(17);
+    let saved_crc = u32::from_le_bytes([footer[25], footer[26], footer[27], footer[28]]);
+    if summary_start == 0 {
+        return Ok(None);
+    }
+    if summary_start < 8 + 9 || summary_start > footer_start {
+        return Err(SummaryFault::Bad(format!(
+            "the footer puts the summary at byte {summary_start}, outside the file's \
+             {footer_start} bytes before the footer"
+        )));
+    }
+    if summary_offset_start != 0 && !(summary_start..=footer_start).contains(&summary_offset_start)
+    {
+        return Err(SummaryFault::Bad(format!(
+            "the footer puts the summary offsets at byte {summary_offset_start}, outside the \
+             summary (bytes {summary_start} to {footer_start})"
+        )));
+    }
+    if saved_crc != 0 {
+        let mut hasher = crc32fast::Hasher::new();
+        file.seek(SeekFrom::Start(summary_start))?;
+        let mut rest = footer_start - summary_start;
+        let mut buf = vec![0u8; 64 * 1024];
+        while rest > 0 {
+            let n = usize::try_from(rest.min(buf.len() as u64)).unwrap_or(buf.len());
+            file.read_exact(&mut buf[..n])?;
+            hasher.update(&buf[..n]);
+            rest -= n as u64;
+        }
+        hasher.update(&footer[..25]);
+        let calculated = hasher.finalize();
+        if calculated != saved_crc {
+            return Err(SummaryFault::Mcap(McapError::BadSummaryCrc {
+                saved: saved_crc,
+                calculated,
+            }));
+        }
+    }
+    Ok(Some(footer_start - summary_start))
+}
+
+/// The longest record the data section may hold: its largest indexed chunk (compressed or
+/// decompressed), attachment or metadata record, or the summary (which repeats the data
+/// section's schemas and channels); the whole file without a chunk index. Refuses chunk
+/// indexes that point outside the data section or claim more than
+/// [`MAX_COMPRESSION_RATIO`] expansion.
+fn record_limit(summary: &Summary, len: u64, summary_len: u64) -> Result<u64, String> {
+    if summary.chunk_indexes.is_empty() {
+        return Ok(len);
+    }
+    let mut limit = summary_len.max(4096);
+    for (i, c) in summary.chunk_indexes.iter().enumerate() {
+        let end = c.chunk_start_offset.checked_add(c.chunk_length);
+        if end.is_none_or(|end| end > len - FOOTER_AND_MAGIC) || c.compressed_size > c.chunk_length
+        {
+            return Err(format!(
+                "chunk index {i} puts a {}-byte chunk at byte {}, past the data section",
+                c.chunk_length, c.chunk_start_offset
+            ));
+        }
+        if c.uncompressed_size
+            > c.compressed_size
+                .saturating_mul(MAX_COMPRESSION_RATIO)
+                .max(4096)
+        {
+            return Err(format!(
+                "chunk index {i} claims {} bytes decompressed from {} compressed, more than \
+                 {MAX_COMPRESSION_RATIO} times as many",
+                c.uncompressed_size, c.compressed_size
+            ));
+        }
+        limit = limit.max(c.chunk_length).max(c.uncompressed_size);
+    }
+    for a in &summary.attachment_indexes {
+        limit = limit.max(a.length.min(len));
+    }
+    for m in &summary.metadata_indexes {
+        limit = limit.max(m.length.min(len));
+    }
+    Ok(limit.min(len.saturating_mul(MAX_COMPRESSION_RATIO)))
+}
+
+fn read_summary(file: &mut File, len: u64, summary_len: u64) -> Result<Option<Summary>, McapError> {
     let mut reader = SummaryReader::new_with_options(
         SummaryReaderOptions::default()
             .with_file_size(len)
-            .with_record_length_limit(usize::try_from(len).unwrap_or(usize::MAX)),
+            .with_record_length_limit(usize::try_from(summary_len).unwrap_or(usize::MAX)),
     );
     while let Some(event) = reader.next_event() {
         match event? {
@@ -341,28 +509,17 @@ fn read_unique<M: RosMessage>(
 
     // With summaries, refuse a missing topic or a wrong type before reading any data.
     let all_summarised = files.iter().all(|f| f.summary.is_some());
-    let mut expected = vec![0u64; topics.len()];
     for summary in files.iter().filter_map(|f| f.summary.as_ref()) {
         for channel in summary.channels.values() {
             present.insert(channel.topic.clone());
             if let Some(slot) = slot_of(&channel.topic) {
                 check_channel::<M>(channel)?;
                 found[slot] = true;
-                if let Some(n) = summary
-                    .stats
-                    .as_ref()
-                    .and_then(|s| s.channel_message_counts.get(&channel.id))
-                {
-                    expected[slot] += n;
-                }
             }
         }
     }
     if all_summarised {
         missing_topic(path, topics, &found, &present)?;
-    }
-    for (messages, n) in out.iter_mut().zip(expected) {
-        messages.reserve(usize::try_from(n).unwrap_or(0));
     }
 
     for f in &files {
@@ -413,15 +570,35 @@ fn scan_file<M: RosMessage>(
         .with_validate_data_section_crc(true)
         .with_validate_summary_section_crc(true)
         .with_check_finishes_after_end_magic(true)
-        .with_record_length_limit(usize::try_from(f.len).unwrap_or(usize::MAX));
-    let reader =
-        mcap::io::MessageReader::new_with_options(BufReader::with_capacity(1 << 20, file), options);
+        // Whole chunks are decompressed and CRC-checked before their records are walked,
+        // so a damaged length inside a chunk is a CRC error, not a read past the chunk.
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(usize::try_from(f.record_limit).unwrap_or(usize::MAX));
+    let mut reader = BoundedReader {
+        source: BufReader::with_capacity(1 << 20, file),
+        reader: MessageReader::new_with_options(options),
+        remaining: f.len,
+    };
     // Channel id → wanted slot, decided (and type-checked) at its first message.
     let mut slots: HashMap<u16, Option<usize>> = HashMap::new();
     let mut counts: HashMap<u16, u64> = HashMap::new();
     let path = || f.path.display().to_string();
-    for message in reader {
-        let message = message.map_err(|e| mcap_error(&f.path, "reading messages", e))?;
+    while let Some(message) = reader.next_message() {
+        let message = message.map_err(|e| match e {
+            ReadFault::File(source) => io_error(&f.path, source),
+            // Here an I/O error is the decompressor's or the record parser's (lz4 and binrw
+            // report through `std::io`): damaged bytes, not a failing disk.
+            ReadFault::Mcap(McapError::Io(source))
+                if source.kind() != std::io::ErrorKind::UnexpectedEof =>
+            {
+                BagError::Corrupt {
+                    path: path(),
+                    what: "reading messages".to_owned(),
+                    detail: format!("a chunk or record does not decode: {source}"),
+                }
+            }
+            ReadFault::Mcap(e) => mcap_error(&f.path, "reading messages", e),
+        })?;
         let channel = &message.channel;
         let slot = match slots.get(&channel.id) {
             Some(s) => *s,
@@ -469,6 +646,48 @@ fn scan_file<M: RosMessage>(
         }
     }
     Ok(())
+}
+
+/// The messages of one file, never asking the file for more than it holds: the reader
+/// allocates each read request before it is filled, so a request past the end of the file
+/// (a damaged length) is cut to what is left, and then reads as the end of the file.
+struct BoundedReader<R> {
+    source: R,
+    reader: MessageReader,
+    remaining: u64,
+}
+
+enum ReadFault {
+    /// Reading the file itself failed.
+    File(std::io::Error),
+    Mcap(McapError),
+}
+
+impl<R: Read> BoundedReader<R> {
+    fn next_message(&mut self) -> Option<Result<mcap::Message<'static>, ReadFault>> {
+        loop {
+            match self.reader.next_event()? {
+                Ok(MessageReadEvent::ReadRequest(need)) => {
+                    let n = usize::try_from(self.remaining).map_or(need, |r| need.min(r));
+                    let read = if n == 0 {
+                        0
+                    } else {
+                        loop {
+                            match self.source.read(self.reader.insert(n)) {
+                                Ok(read) => break read,
+                                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                                Err(e) => return Some(Err(ReadFault::File(e))),
+                            }
+                        }
+                    };
+                    self.remaining = self.remaining.saturating_sub(read as u64);
+                    self.reader.notify_read(read);
+                }
+                Ok(MessageReadEvent::Message(message)) => return Some(Ok(message)),
+                Err(e) => return Some(Err(ReadFault::Mcap(e))),
+            }
+        }
+    }
 }
 
 fn io_error(path: &Path, source: std::io::Error) -> BagError {
