@@ -26,8 +26,41 @@ pub enum ConfigError {
         path: String,
         source: std::io::Error,
     },
+    #[error(
+        "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
+         is every parameter, about 10 KB) is far smaller, so this is not one"
+    )]
+    TooLarge { path: String, limit: usize },
+    #[error("config file {path} is not UTF-8 text (invalid byte at offset {offset})")]
+    NotUtf8 { path: String, offset: usize },
     #[error(transparent)]
     Param(#[from] ParamError),
+}
+
+/// A parameter file's text, read no further than [`params::MAX_FILE_BYTES`] (so a
+/// device, pipe or huge file given by mistake is refused rather than read whole).
+pub fn read_params_file(path: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let io = |source| ConfigError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(params::MAX_FILE_BYTES as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() > params::MAX_FILE_BYTES {
+        return Err(ConfigError::TooLarge {
+            path: path.display().to_string(),
+            limit: params::MAX_FILE_BYTES,
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| ConfigError::NotUtf8 {
+        path: path.display().to_string(),
+        offset: e.utf8_error().valid_up_to(),
+    })
 }
 
 impl ConfigError {
@@ -35,7 +68,9 @@ impl ConfigError {
     pub fn key(&self) -> Option<&str> {
         match self {
             ConfigError::Param(e) => e.key(),
-            ConfigError::Io { .. } => None,
+            ConfigError::Io { .. } | ConfigError::TooLarge { .. } | ConfigError::NotUtf8 { .. } => {
+                None
+            }
         }
     }
 }
@@ -159,11 +194,7 @@ impl LegConfig {
     }
 
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_yaml_str(&text)
+        Self::from_yaml_str(&read_params_file(path)?)
     }
 
     /// The whole configuration (and the node's defaults) as a parameter file, what

@@ -137,7 +137,55 @@ fn load_config(path: Option<&PathBuf>) -> anyhow::Result<LegConfig> {
     }
 }
 
-fn main() -> anyhow::Result<()> {
+/// Stdout, its broken pipe told apart from every other write error: a reader that has
+/// seen enough (`leg_dh fk ... | head -1`) ends the run quietly, as it does for the
+/// standard Unix tools, rather than as a failure.
+struct Stdout(std::io::StdoutLock<'static>);
+
+#[derive(Debug)]
+struct StdoutClosed;
+
+impl std::fmt::Display for StdoutClosed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("stdout was closed by its reader")
+    }
+}
+
+impl std::error::Error for StdoutClosed {}
+
+impl Stdout {
+    fn new() -> Self {
+        Self(std::io::stdout().lock())
+    }
+
+    fn mark(e: std::io::Error) -> std::io::Error {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::io::Error::new(std::io::ErrorKind::BrokenPipe, StdoutClosed)
+        } else {
+            e
+        }
+    }
+}
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.write(buf).map_err(Self::mark)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.flush().map_err(Self::mark)
+    }
+}
+
+fn stdout_closed(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .and_then(|io| io.get_ref())
+            .is_some_and(|inner| inner.is::<StdoutClosed>())
+    })
+}
+
+fn main() -> std::process::ExitCode {
     // Colour only on a terminal: logs redirected to files (tests, launch scripts, systemd)
     // stay plain text.
     tracing_subscriber::fmt()
@@ -148,7 +196,19 @@ fn main() -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    let cli = Cli::parse();
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        // Everything was written that the reader wanted; the files are complete.
+        Err(e) if stdout_closed(&e) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // A closed stderr cannot be reported anywhere, and must not panic.
+            let _ = writeln!(std::io::stderr(), "Error: {e:?}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Fk {
             config,
@@ -157,7 +217,7 @@ fn main() -> anyhow::Result<()> {
         } => {
             let config = load_config(config.as_ref())?;
             let stdin = std::io::stdin().lock();
-            let stdout = std::io::BufWriter::new(std::io::stdout().lock());
+            let stdout = std::io::BufWriter::new(Stdout::new());
             leg_dh::cli::fk::run(&config, procedure.as_deref(), dh, stdin, stdout)?;
         }
         Command::Replay {
@@ -170,7 +230,8 @@ fn main() -> anyhow::Result<()> {
             let outcome = leg_dh::cli::replay::run(&bag, &config, &out, !no_plots)?;
             let s = &outcome.summary;
             let mm = |v: &serde_json::Value| v.as_f64().map_or(f64::NAN, |x| x * 1e3);
-            println!(
+            writeln!(
+                Stdout::new(),
                 "{} samples -> {}: knee error median {:.3} mm, foot error (paper) max {:.2} mm, foot error (coupled) max {:.3} mm, e_max {:.2} mm, skipped poses {}",
                 outcome.samples,
                 out.display(),
@@ -179,7 +240,7 @@ fn main() -> anyhow::Result<()> {
                 mm(&s["errors"]["foot_error_coupled_norm"]["max"]),
                 mm(&s["uncertainty"]["e_max"]),
                 s["skipped"]["total_poses"]
-            );
+            )?;
         }
         Command::Calibrate {
             bag,
@@ -197,21 +258,23 @@ fn main() -> anyhow::Result<()> {
                 to,
                 plots,
             };
-            leg_dh::cli::calibrate::run(&options, std::io::stdout().lock())?;
+            leg_dh::cli::calibrate::run(&options, Stdout::new())?;
         }
         Command::Urdf { config, out } => {
             let config = load_config(config.as_ref())?;
             let text = leg_dh::urdf::to_string(&config)?;
             match out {
-                Some(path) => std::fs::write(&path, text)
-                    .with_context(|| format!("writing {}", path.display()))?,
-                None => std::io::stdout().lock().write_all(text.as_bytes())?,
+                Some(path) => {
+                    let mut staged = leg_dh::cli::output::Staged::new();
+                    staged.write(&path, text.as_bytes())?;
+                    staged.commit()?;
+                }
+                None => Stdout::new().write_all(text.as_bytes())?,
             }
         }
         Command::Params { config, markdown } => {
             let text = match config {
-                Some(p) => std::fs::read_to_string(&p)
-                    .with_context(|| format!("reading {}", p.display()))?,
+                Some(p) => leg_dh::config::read_params_file(&p)?,
                 None => String::new(),
             };
             let files: Vec<String> = if text.is_empty() { vec![] } else { vec![text] };
@@ -222,7 +285,7 @@ fn main() -> anyhow::Result<()> {
             } else {
                 leg_dh::params::params_file(&map, &node.name, leg_dh::params::DEFAULTS_HEADER)
             };
-            std::io::stdout().lock().write_all(out.as_bytes())?;
+            Stdout::new().write_all(out.as_bytes())?;
         }
         Command::Node { ros_args } => leg_dh::cli::node::run(&ros_args)?,
         Command::Simulate {
@@ -246,7 +309,7 @@ fn main() -> anyhow::Result<()> {
             if let Some(e) = hip_center_error_mm {
                 options.patient.hip_center_error = Some(e);
             }
-            leg_dh::cli::simulate::run(options, &out, std::io::stdout().lock())?;
+            leg_dh::cli::simulate::run(options, &out, Stdout::new())?;
         }
     }
     Ok(())

@@ -8,16 +8,20 @@
 //! with the fitted hip centre.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
+use super::output::{self, Staged};
 use crate::bag::{read_tracking, TimedPose, TrackingStreams};
 use crate::calibrate::{knot_grid, HipCentre, HipEstimate, KneeCurves, KneeEstimate};
 use crate::config::LegConfig;
 use crate::model::Joint;
 use crate::params::{self, NodeId, Settings};
 use crate::replay::{self, Row};
+
+/// The figure `--plots DIR` holds.
+const FIGURE: &str = "knee_translations.svg";
 
 /// The flexion range a sweep must cover for the curves to be worth applying.
 pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
@@ -211,29 +215,17 @@ pub fn report(c: &Calibration) -> String {
     s
 }
 
-/// Writes `text` to `path` whole or not at all: a temporary file beside it, renamed.
-pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    if let Ok(meta) = std::fs::metadata(path) {
-        if !meta.is_file() {
-            bail!("{} exists and is not a regular file", path.display());
-        }
-    }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} names no file", path.display()))?;
-    let tmp = dir.unwrap_or(Path::new(".")).join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
-}
-
 pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calibration> {
-    let text = std::fs::read_to_string(&o.config)
-        .with_context(|| format!("reading {}", o.config.display()))?;
+    // Both outputs are judged before the work and put in place together after it
+    // (src/cli/output.rs): a failed run writes neither.
+    let mut staged = Staged::new();
+    output::check_file(&o.out)?;
+    let plots = o.plots.as_ref().map(|d| staged.dir(d)).transpose()?;
+    let figure = plots.as_ref().map(|d| d.join(FIGURE));
+    if let Some(f) = &figure {
+        output::check_file(f)?;
+    }
+    let text = crate::config::read_params_file(&o.config)?;
     let node = NodeId::default();
     let (_, base) = params::load(&[text], &[], &node)
         .with_context(|| format!("config {}", o.config.display()))?;
@@ -255,15 +247,17 @@ pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calib
         }
     }
     let file = params::params_file(&map, &node.name, header.trim_end());
-    write_atomic(&o.out, &file)?;
+    staged.write(&o.out, file.as_bytes())?;
+    if let Some(f) = &figure {
+        let tmp = staged.file(f)?;
+        crate::calibrate::plots::knee_translations(&tmp, &c.measured, &c.knee)
+            .map_err(|e| anyhow::anyhow!("figure {}: {e}", f.display()))?;
+    }
+    staged.commit()?;
     stdout.write_all(report.as_bytes())?;
     writeln!(stdout, "wrote {}", o.out.display())?;
     if let Some(dir) = &o.plots {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let path = dir.join("knee_translations.svg");
-        crate::calibrate::plots::knee_translations(&path, &c.measured, &c.knee)
-            .map_err(|e| anyhow::anyhow!("figure {}: {e}", path.display()))?;
-        writeln!(stdout, "wrote {}", path.display())?;
+        writeln!(stdout, "wrote {}", dir.join(FIGURE).display())?;
     }
     Ok(c)
 }

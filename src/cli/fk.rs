@@ -25,12 +25,22 @@ struct ErrorLine {
 }
 
 /// Parses 10 numbers separated by whitespace and/or commas (a JSON array also works).
+/// An empty field between commas (`1,,2`) is an error rather than skipped, so a missing
+/// value never shifts the later ones onto the wrong joints.
 pub fn parse_vector(text: &str) -> Result<[f64; JOINT_COUNT], String> {
     let cleaned = text.trim().trim_start_matches('[').trim_end_matches(']');
-    let fields: Vec<&str> = cleaned
-        .split(|c: char| c == ',' || c.is_whitespace())
-        .filter(|s| !s.is_empty())
-        .collect();
+    let mut fields: Vec<&str> = Vec::with_capacity(JOINT_COUNT);
+    let parts: Vec<&str> = cleaned.split(',').collect();
+    for part in &parts {
+        let before = fields.len();
+        fields.extend(part.split_whitespace());
+        if fields.len() == before && parts.len() > 1 {
+            return Err(format!(
+                "field {} is empty (nothing between commas): every joint needs a value",
+                before + 1
+            ));
+        }
+    }
     if fields.len() != JOINT_COUNT {
         return Err(format!(
             "expected {JOINT_COUNT} numbers in canonical joint order, got {}",
@@ -44,6 +54,57 @@ pub fn parse_vector(text: &str) -> Result<[f64; JOINT_COUNT], String> {
             .map_err(|_| format!("{}: '{f}' is not a number", crate::model::JOINT_NAMES[i]))?;
     }
     Ok(out)
+}
+
+/// Longest input line (bytes, without its newline). A joint vector is ten numbers,
+/// under 300 bytes even at full precision with spaces; 64 KiB leaves room for any
+/// spacing or comment while bounding what one line (a binary file piped in by mistake,
+/// a stream without newlines) can make `fk` hold in memory.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// One line of input: its bytes, or that it was longer than [`MAX_LINE_BYTES`] (its
+/// bytes were read past, not kept).
+enum Line {
+    Bytes,
+    TooLong,
+}
+
+/// Reads the next line into `buf` (without the newline), keeping at most
+/// [`MAX_LINE_BYTES`]. `None` at the end of the input.
+fn next_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Option<Line>> {
+    buf.clear();
+    let (mut any, mut too_long) = (false, false);
+    loop {
+        let avail = match input.fill_buf() {
+            Ok(a) => a,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if avail.is_empty() {
+            return Ok(match (any, too_long) {
+                (false, _) => None,
+                (true, true) => Some(Line::TooLong),
+                (true, false) => Some(Line::Bytes),
+            });
+        }
+        any = true;
+        let (chunk, used, end) = match avail.iter().position(|c| *c == b'\n') {
+            Some(p) => (&avail[..p], p + 1, true),
+            None => (avail, avail.len(), false),
+        };
+        if !too_long {
+            if buf.len() + chunk.len() > MAX_LINE_BYTES {
+                too_long = true;
+                buf.clear();
+            } else {
+                buf.extend_from_slice(chunk);
+            }
+        }
+        input.consume(used);
+        if end {
+            return Ok(Some(if too_long { Line::TooLong } else { Line::Bytes }));
+        }
+    }
 }
 
 fn evaluate(
@@ -82,30 +143,47 @@ fn evaluate(
     })
 }
 
-/// Runs FK over every non-empty, non-`#` line of `input`. A rejected line yields an
-/// error object and the run goes on. Returns the number of rejected lines.
+/// Runs FK over every non-empty, non-`#` line of `input`. A rejected line (malformed,
+/// not UTF-8, longer than [`MAX_LINE_BYTES`], outside a limit) yields an error object
+/// with its line number and the run goes on. Returns the number of rejected lines.
 pub fn run(
     config: &LegConfig,
     procedure: Option<&str>,
     dh: bool,
-    input: impl BufRead,
+    mut input: impl BufRead,
     mut output: impl Write,
 ) -> anyhow::Result<usize> {
     let leg = config.leg()?;
     let procedure = config.procedure(procedure)?;
     let mut rejected = 0;
-    for (n, line) in input.lines().enumerate() {
-        let line = line?;
-        let text = line.trim();
-        if text.is_empty() || text.starts_with('#') {
-            continue;
-        }
-        let json = match evaluate(&leg, config, procedure, dh, n + 1, text) {
+    let mut buf = Vec::new();
+    let mut n = 0;
+    while let Some(line) = next_line(&mut input, &mut buf)? {
+        n += 1;
+        let result = match line {
+            Line::TooLong => Err(format!(
+                "longer than {MAX_LINE_BYTES} bytes; skipped (a joint vector is ten numbers)"
+            )),
+            Line::Bytes => {
+                let bytes = buf.trim_ascii();
+                if bytes.is_empty() || bytes.starts_with(b"#") {
+                    continue;
+                }
+                match std::str::from_utf8(bytes) {
+                    Ok(text) => evaluate(&leg, config, procedure, dh, n, text),
+                    Err(e) => Err(format!(
+                        "not UTF-8 text (invalid byte at column {})",
+                        e.valid_up_to() + 1
+                    )),
+                }
+            }
+        };
+        let json = match result {
             Ok(ok) => serde_json::to_string(&ok)?,
             Err(error) => {
                 rejected += 1;
-                tracing::warn!(line = n + 1, %error, "rejected joint vector");
-                serde_json::to_string(&ErrorLine { line: n + 1, error })?
+                tracing::warn!(line = n, %error, "rejected joint vector");
+                serde_json::to_string(&ErrorLine { line: n, error })?
             }
         };
         writeln!(output, "{json}")?;
@@ -176,6 +254,54 @@ mod tests {
             .as_str()
             .unwrap()
             .starts_with("hip_rotation:"));
+    }
+
+    #[test]
+    fn empty_fields_are_errors_not_skipped() {
+        // Before, "1,,0,..." dropped the empty field and put 0 on hip_flexion's neighbour.
+        let input = "0,,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,\n[0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n";
+        let out = run_str(input, false, None);
+        assert_eq!(out.len(), 3);
+        assert_eq!(out[0]["line"], 1);
+        assert!(out[0]["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("field 2 is empty"));
+        assert_eq!(out[1]["line"], 2);
+        assert!(out[1]["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("field 11 is empty"));
+        assert!(out[2].get("foot_position").is_some());
+    }
+
+    #[test]
+    fn bad_utf8_and_long_lines_are_reported_by_line_and_the_run_goes_on() {
+        let mut input = b"0 0 0 0 0 0 0 0 0 0\n0 0 \xff 0\n".to_vec();
+        input.extend(std::iter::repeat_n(b'0', MAX_LINE_BYTES + 1));
+        input.extend(b"\n# \xfe comment\n");
+        input.extend(std::iter::repeat_n(b' ', MAX_LINE_BYTES));
+        input.extend(b"\n0,0,0,0,0,0,0,0,0,0");
+        let mut out = Vec::new();
+        let rejected = run(&LegConfig::builtin(), None, false, &input[..], &mut out).unwrap();
+        let out: Vec<serde_json::Value> = String::from_utf8(out)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(rejected, 2);
+        assert_eq!(out.len(), 4);
+        assert!(out[0].get("foot_position").is_some());
+        assert_eq!(out[1]["line"], 2);
+        assert_eq!(out[1]["error"], "not UTF-8 text (invalid byte at column 5)");
+        assert_eq!(out[2]["line"], 3);
+        assert!(out[2]["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("longer than 65536 bytes"));
+        // A line of exactly the limit is read (blank here), the last line needs no newline.
+        assert_eq!(out[3]["line"], 6);
+        assert!(out[3].get("foot_position").is_some());
     }
 
     #[test]

@@ -3,5 +3,6 @@
 pub mod calibrate;
 pub mod fk;
 pub mod node;
+pub mod output;
 pub mod replay;
 pub mod simulate;

@@ -7,12 +7,22 @@ use std::path::Path;
 use anyhow::Context;
 use serde_json::json;
 
+use super::output::{self, Staged};
 use crate::bag::{read_topic, read_tracking, topics, JointState};
 use crate::config::LegConfig;
 use crate::replay::{self, plots, summary::Stats, Replay};
 
 /// Ground-truth topic the simulator writes; used when present.
 pub const TRUTH_TOPIC: &str = "/ground_truth/joint_states";
+
+type Plot = fn(&[replay::Row], &Path) -> Result<(), Box<dyn std::error::Error>>;
+
+/// The figures and the functions drawing them.
+const FIGURES: [(&str, Plot); 3] = [
+    ("figure11_hip_angles.svg", plots::hip_angles),
+    ("figure12_knee_angles.svg", plots::knee_angles),
+    ("figure7_workspace.svg", plots::workspace),
+];
 
 /// What `run` wrote, for the caller's one-line report.
 pub struct Outcome {
@@ -22,6 +32,20 @@ pub struct Outcome {
 
 pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow::Result<Outcome> {
     let measurer = config.measurer()?;
+    // Everything is staged and put in place only once the whole run has succeeded
+    // (src/cli/output.rs): a failure leaves no truncated CSV or half a set of figures.
+    // The targets are judged before the bag is read, so a refused one costs nothing.
+    let mut staged = Staged::new();
+    let dir = staged.dir(out)?;
+    let names = ["errors.csv", "summary.json"].into_iter().chain(
+        plots_on
+            .then_some(FIGURES.map(|(n, _)| n))
+            .into_iter()
+            .flatten(),
+    );
+    for name in names {
+        output::check_file(&dir.join(name))?;
+    }
     let streams = read_tracking(bag, &config.tracking.bag_topics())
         .with_context(|| format!("reading {}", bag.display()))?;
     let total = streams.pelvis.len() + streams.femur.len() + streams.tibia.len();
@@ -46,13 +70,12 @@ pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-
-    let csv_path = out.join("errors.csv");
-    let file = std::fs::File::create(&csv_path)
-        .with_context(|| format!("creating {}", csv_path.display()))?;
+    let csv_path = dir.join("errors.csv");
+    let csv_tmp = staged.file(&csv_path)?;
+    let file = std::fs::File::create(&csv_tmp)
+        .with_context(|| format!("creating {}", csv_tmp.display()))?;
     replay::csv::write(&rows, std::io::BufWriter::with_capacity(1 << 20, file))
-        .with_context(|| format!("writing {}", csv_path.display()))?;
+        .with_context(|| format!("writing {}", out.join("errors.csv").display()))?;
 
     let mut extra = Vec::new();
     if let Some(truth) = ground_truth(bag)? {
@@ -86,22 +109,18 @@ pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow
         &measurer.bound(),
         extra,
     );
-    let summary_path = out.join("summary.json");
-    std::fs::write(&summary_path, serde_json::to_string_pretty(&doc)? + "\n")
-        .with_context(|| format!("writing {}", summary_path.display()))?;
+    staged.write(
+        &dir.join("summary.json"),
+        (serde_json::to_string_pretty(&doc)? + "\n").as_bytes(),
+    )?;
 
     if plots_on {
-        for (name, f) in [
-            (
-                "figure11_hip_angles.svg",
-                plots::hip_angles as fn(&[replay::Row], &Path) -> _,
-            ),
-            ("figure12_knee_angles.svg", plots::knee_angles),
-            ("figure7_workspace.svg", plots::workspace),
-        ] {
-            f(&rows, &out.join(name)).map_err(|e| anyhow::anyhow!("plotting {name}: {e}"))?;
+        for (name, f) in FIGURES {
+            let tmp = staged.file(&dir.join(name))?;
+            f(&rows, &tmp).map_err(|e| anyhow::anyhow!("plotting {name}: {e}"))?;
         }
     }
+    staged.commit()?;
     Ok(Outcome {
         samples: rows.len(),
         summary: doc,

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-use crate::sim::{simulate, Preset, SimError, SimOptions};
+use super::output::{self, Staged};
+use crate::sim::{config_path, simulate, Preset, SimError, SimOptions};
 
 /// `--patient`: which true patient the session tracks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -56,17 +57,37 @@ pub fn run(options: SimOptions, bag: &Path, mut out: impl Write) -> anyhow::Resu
         .into_iter()
         .find(|p| p.options().patient == options.patient)
         .map_or("custom", |p| p.name());
-    let report = simulate(options, bag).map_err(|e| match e {
+    // The bag and its parameter file are written into a scratch directory beside the
+    // bag, under their own names (the file names the bag), and renamed into place only
+    // when both are complete (src/cli/output.rs): a failed run leaves neither.
+    let config = config_path(bag);
+    if config == bag {
+        anyhow::bail!(
+            "--out: {} would be overwritten by its own parameter file; name the bag .mcap",
+            bag.display()
+        );
+    }
+    let name = bag
+        .file_name()
+        .ok_or_else(|| anyhow::anyhow!("--out: {} names no file", bag.display()))?;
+    let mut staged = Staged::new();
+    output::check_file(bag)?;
+    output::check_file(&config)?;
+    let scratch = staged.scratch_dir(bag)?;
+    let report = simulate(options, &scratch.join(name)).map_err(|e| match e {
         SimError::InvalidOption { name, reason } => anyhow::anyhow!("--{}: {reason}", flag(name)),
         other => other.into(),
     })?;
+    staged.adopt(&report.bag, bag)?;
+    staged.adopt(&report.config, &config)?;
+    staged.commit()?;
     writeln!(
         out,
         "simulated {} samples ({duration} s at {rate} Hz, seed {seed}) of the {patient} patient in {:.2} s: wrote {} and {}",
         report.samples,
         started.elapsed().as_secs_f64(),
-        report.bag.display(),
-        report.config.display()
+        bag.display(),
+        config.display()
     )?;
     Ok(())
 }

@@ -60,8 +60,149 @@ impl NodeId {
 /// Nesting deeper than this is not a parameter file (a hostile or broken one).
 const MAX_DEPTH: usize = 16;
 
+/// The deepest `{`/`[` nesting a parameter file can need: the top-level mapping, the
+/// node's, `ros__parameters`' (level 0 of [`MAX_DEPTH`]) and its 16 levels below, and a
+/// list value. Checked by a scan before the YAML parser runs, because the parser's time
+/// grows with the square of the flow nesting (a 680 KB file of nested `{a: ` took over
+/// two minutes before failing).
+pub const MAX_FILE_DEPTH: usize = MAX_DEPTH + 4;
+
+/// Parameter files are text of a few kilobytes (config/default.yaml, every parameter
+/// with its description, is about 10 KB); 1 MiB is a hundred times that, and bounds what
+/// a file given by mistake (a bag, a device) costs to read and parse.
+pub const MAX_FILE_BYTES: usize = 1 << 20;
+
+/// The line and column (1-based) where `{`/`[` nesting first exceeds `limit`, if it does.
+///
+/// A scan, not a parser: brackets count only where a flow collection can start (at the
+/// start of a line or after `: `, `- `, `? `, `,`, `[`, `{`, an anchor or a tag), and
+/// never inside quoted scalars, comments or block scalars (`|`, `>`), so brackets in
+/// string values do not count. It can over-count only on brackets opening plain
+/// continuation lines of a multi-line scalar, which a parameter file does not have.
+fn flow_depth_exceeds(text: &str, limit: usize) -> Option<(usize, usize)> {
+    let b = text.as_bytes();
+    let (mut i, mut line, mut line_start) = (0, 1, 0);
+    let mut depth = 0usize;
+    let mut node_start = true;
+    // Indentation of the line a block scalar header is on; its content is more indented.
+    let mut block_scalar: Option<usize> = None;
+    let ws = |c: u8| c == b' ' || c == b'\t' || c == b'\r' || c == b'\n';
+    let next_is_ws = |i: usize| b.get(i + 1).is_none_or(|c| ws(*c));
+    while i < b.len() {
+        let c = b[i];
+        if c == b'\n' {
+            line += 1;
+            line_start = i + 1;
+            node_start = true;
+            i += 1;
+            if let Some(indent) = block_scalar {
+                // Skip content lines (more indented than the header's) and blank lines.
+                loop {
+                    let spaces = b[i..].iter().take_while(|c| **c == b' ').count();
+                    let rest = &b[i + spaces..];
+                    let blank = rest.first().is_none_or(|c| *c == b'\n' || *c == b'\r');
+                    if rest.is_empty() || !(blank || spaces > indent) {
+                        break;
+                    }
+                    match rest.iter().position(|c| *c == b'\n') {
+                        Some(p) => {
+                            i += spaces + p + 1;
+                            line += 1;
+                            line_start = i;
+                        }
+                        None => i = b.len(),
+                    }
+                }
+                block_scalar = None;
+            }
+            continue;
+        }
+        if ws(c) {
+            i += 1;
+            continue;
+        }
+        let after_ws = i == line_start || b.get(i.wrapping_sub(1)).is_some_and(|p| ws(*p));
+        match c {
+            b'#' if after_ws => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'{' | b'[' if node_start => {
+                depth += 1;
+                if depth > limit {
+                    return Some((line, text[line_start..i].chars().count() + 1));
+                }
+                node_start = true;
+            }
+            b'}' | b']' if depth > 0 => {
+                depth -= 1;
+                node_start = false;
+            }
+            b',' if depth > 0 => node_start = true,
+            b':' | b'-' | b'?' if next_is_ws(i) => node_start = true,
+            b'\'' | b'"' if node_start => {
+                // Quoted scalar: '' escapes a single quote, \ escapes in double quotes.
+                i += 1;
+                while i < b.len() {
+                    match b[i] {
+                        b'\\' if c == b'"' => i += 1,
+                        b'\n' => {
+                            line += 1;
+                            line_start = i + 1;
+                        }
+                        q if q == c => {
+                            if c == b'\'' && b.get(i + 1) == Some(&b'\'') {
+                                i += 1;
+                            } else {
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                    i += 1;
+                }
+                node_start = false;
+            }
+            b'|' | b'>' if node_start && depth == 0 => {
+                let indent = b[line_start..].iter().take_while(|c| **c == b' ').count();
+                block_scalar = Some(indent);
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'&' | b'!' if node_start => {
+                // An anchor or tag leaves the node to come still at its start.
+                while i < b.len() && !ws(b[i]) {
+                    i += 1;
+                }
+                continue;
+            }
+            _ => node_start = false,
+        }
+        i += 1;
+    }
+    None
+}
+
 /// The parameter entries of `text` for `node`, flattened to dotted names (YAML values).
 pub fn file_entries(text: &str, node: &NodeId) -> Result<Vec<(String, Yaml)>, ParamError> {
+    if text.len() > MAX_FILE_BYTES {
+        return Err(ParamError::Malformed(format!(
+            "{} bytes is larger than {MAX_FILE_BYTES}: a parameter file (config/default.yaml \
+             is every parameter, about 10 KB) is far smaller",
+            text.len()
+        )));
+    }
+    if let Some((line, column)) = flow_depth_exceeds(text, MAX_FILE_DEPTH) {
+        return Err(ParamError::Malformed(format!(
+            "'{{'/'[' nested deeper than {MAX_FILE_DEPTH} levels at line {line}, column \
+             {column}: a parameter file needs at most {MAX_FILE_DEPTH} (the top level, \
+             the node, ros__parameters and the {MAX_DEPTH} levels below it, and a list)"
+        )));
+    }
     let doc: Yaml =
         serde_yaml_ng::from_str(text).map_err(|e| ParamError::Malformed(e.to_string()))?;
     let Yaml::Mapping(top) = doc else {
@@ -207,4 +348,68 @@ pub fn load(
     }
     let settings = Settings::from_params(&map)?;
     Ok((map, settings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entries(text: &str) -> Result<Vec<(String, Yaml)>, ParamError> {
+        file_entries(text, &NodeId::default())
+    }
+
+    #[test]
+    fn deep_flow_nesting_is_refused_before_parsing() {
+        // Before the scan, this reached the YAML parser and failed with its recursion
+        // limit; at 170,000 levels the parser took minutes to get there.
+        let text = "{a: ".repeat(2000);
+        let e = entries(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("nested deeper than 20 levels at line 1, column 81"),
+            "{e}"
+        );
+        let text = format!("leg_dh:\n  ros__parameters:\n    x: {}", "[".repeat(30));
+        let e = entries(&text).unwrap_err().to_string();
+        // Depth 21 is the 21st '[' at column 8 + 21 - 1 of line 3.
+        assert!(e.contains("at line 3, column 28"), "{e}");
+    }
+
+    #[test]
+    fn the_deepest_file_the_schema_allows_passes_the_scan() {
+        // 17 mappings of names (levels 0..=16 of the flatten check) under the node, a
+        // list at the end: read whole.
+        let text = format!(
+            "{{leg_dh: {{ros__parameters: {}{{x: [1]}}{}}}}}",
+            "{a: ".repeat(16),
+            "}".repeat(16)
+        );
+        assert_eq!(flow_depth_exceeds(&text, MAX_FILE_DEPTH), None);
+        assert_eq!(flow_depth_exceeds(&text, MAX_FILE_DEPTH - 1), Some((1, 96)));
+        let got = entries(&text).unwrap();
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].0, format!("{}x", "a.".repeat(16)));
+    }
+
+    #[test]
+    fn brackets_in_strings_comments_and_block_scalars_do_not_count() {
+        let deep = "[".repeat(40);
+        let text = format!(
+            "leg_dh:\n  ros__parameters:\n    a: '{deep}'\n    b: \"{deep}\\\"{deep}\"\n    \
+             # {deep}\n    c: x{deep}\n    d: |\n      {deep}\n\n      {deep}\n    e: 1 # {deep}\n"
+        );
+        assert_eq!(flow_depth_exceeds(&text, MAX_FILE_DEPTH), None, "{text}");
+        // The same brackets as values do count.
+        let text = format!("leg_dh:\n  ros__parameters:\n    d: |\n      x\n    e: {deep}\n");
+        assert_eq!(flow_depth_exceeds(&text, MAX_FILE_DEPTH), Some((5, 28)));
+    }
+
+    #[test]
+    fn oversized_text_is_refused() {
+        let text = format!(
+            "leg_dh:\n  ros__parameters: {{}}\n#{}\n",
+            "x".repeat(MAX_FILE_BYTES)
+        );
+        let e = entries(&text).unwrap_err().to_string();
+        assert!(e.contains("larger than 1048576"), "{e}");
+    }
 }

@@ -10,7 +10,7 @@ mod settings;
 mod value;
 
 pub use dump::{constraint, markdown_table, params_file, DEFAULTS_HEADER};
-pub use file::{file_entries, load, typed, NodeId, NODE_NAME};
+pub use file::{file_entries, load, typed, NodeId, MAX_FILE_BYTES, MAX_FILE_DEPTH, NODE_NAME};
 pub use schema::{lookup, schema, Kind, Layer, Spec, Text};
 pub use settings::{
     defaults, judge_request, MotionLimits, NodeParams, ParamError, Params, Settings, Topics,
