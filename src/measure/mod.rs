@@ -14,7 +14,10 @@ pub use calibration::Calibration;
 pub use pairing::{Body, Paired, Pairer, SkipReason};
 pub use pipeline::{Measurement, Measurer, MeasurerError};
 pub use pose::RigidPose;
-pub use sampler::{Outcome, Sample, Sampler, TrackedPose};
+pub use sampler::{
+    Outcome, Sample, Sampler, TrackedPose, CLOCK_STEP_CONFIRM, MAX_FRAME_ID_LEN, MAX_QUEUED_BYTES,
+    MAX_QUEUED_POSES,
+};
 
 /// Why a sample produced no measurement. Never a number in disguise.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

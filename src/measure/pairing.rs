@@ -31,6 +31,17 @@ pub enum SkipReason {
     Unpaired(Body),
     /// Its stamp was not after the previous pose of the same body.
     OutOfOrder(Body),
+    /// Its stamp equals the previous pose's of the same body (a pose sent twice).
+    Duplicate(Body),
+    /// A zero stamp: the pose was never stamped.
+    ZeroStamp(Body),
+    /// Its `frame_id` is longer than [`crate::measure::MAX_FRAME_ID_LEN`].
+    FrameIdTooLong(Body),
+    /// Dropped unpaired, the oldest of a full queue (see [`Pairer::with_limits`]).
+    QueueFull(Body),
+    /// Not a dropped pose: the body's stamps stepped back for good, and its pairing
+    /// restarted at this pose (its queued poses are counted `Unpaired`).
+    ClockStep(Body),
 }
 
 /// Three items with (nearly) the same stamp; `stamp_ns` is the pelvis stamp.
@@ -44,16 +55,31 @@ pub struct Paired<T> {
 #[derive(Debug)]
 pub struct Pairer<T> {
     tolerance_ns: i64,
-    queues: [VecDeque<(i64, T)>; 3],
+    /// (stamp, item, the item's size as the caller counts it).
+    queues: [VecDeque<(i64, T, usize)>; 3],
     last: [Option<i64>; 3],
+    max_entries: usize,
+    max_bytes: usize,
+    bytes: usize,
 }
 
 impl<T> Pairer<T> {
+    /// Unbounded queues (a caller that holds the whole stream anyway).
     pub fn new(tolerance_s: f64) -> Self {
+        Self::with_limits(tolerance_s, usize::MAX, usize::MAX)
+    }
+
+    /// At most `max_entries` poses queued per body and `max_bytes` (the sizes given to
+    /// [`push_sized`](Self::push_sized)) in all; a pose that does not fit drops the
+    /// oldest of its own queue first, then the oldest of the longest one.
+    pub fn with_limits(tolerance_s: f64, max_entries: usize, max_bytes: usize) -> Self {
         Self {
             tolerance_ns: (tolerance_s * 1e9).round() as i64,
             queues: [VecDeque::new(), VecDeque::new(), VecDeque::new()],
             last: [None; 3],
+            max_entries: max_entries.max(1),
+            max_bytes,
+            bytes: 0,
         }
     }
 
@@ -66,14 +92,63 @@ impl<T> Pairer<T> {
         paired: &mut Vec<Paired<T>>,
         skipped: &mut Vec<SkipReason>,
     ) {
+        self.push_sized(body, stamp_ns, item, 0, paired, skipped);
+    }
+
+    /// [`push`](Self::push) of an item of `size` bytes, against the byte limit.
+    pub fn push_sized(
+        &mut self,
+        body: Body,
+        stamp_ns: i64,
+        item: T,
+        size: usize,
+        paired: &mut Vec<Paired<T>>,
+        skipped: &mut Vec<SkipReason>,
+    ) {
         let b = body as usize;
         if self.last[b].is_some_and(|last| stamp_ns <= last) {
             skipped.push(SkipReason::OutOfOrder(body));
             return;
         }
         self.last[b] = Some(stamp_ns);
-        self.queues[b].push_back((stamp_ns, item));
+        while self.queues[b].len() >= self.max_entries {
+            self.pop(b);
+            skipped.push(SkipReason::QueueFull(body));
+        }
+        while self.bytes.saturating_add(size) > self.max_bytes {
+            let longest = (0..3).max_by_key(|i| (self.queues[*i].len(), *i == b));
+            match longest.filter(|i| !self.queues[*i].is_empty()) {
+                Some(i) => {
+                    self.pop(i);
+                    skipped.push(SkipReason::QueueFull(Body::ALL[i]));
+                }
+                None => break,
+            }
+        }
+        self.bytes += size;
+        self.queues[b].push_back((stamp_ns, item, size));
         self.drain(paired, skipped);
+    }
+
+    fn pop(&mut self, i: usize) -> Option<(i64, T)> {
+        let (stamp, item, size) = self.queues[i].pop_front()?;
+        self.bytes -= size;
+        Some((stamp, item))
+    }
+
+    /// The body's stamps start again: its queued poses are unpaired, and its next stamp
+    /// may be anything.
+    pub fn restart(&mut self, body: Body, skipped: &mut Vec<SkipReason>) {
+        let b = body as usize;
+        while self.pop(b).is_some() {
+            skipped.push(SkipReason::Unpaired(body));
+        }
+        self.last[b] = None;
+    }
+
+    /// Bytes queued (the sizes given to [`push_sized`](Self::push_sized)).
+    pub fn queued_bytes(&self) -> usize {
+        self.bytes
     }
 
     fn drain(&mut self, paired: &mut Vec<Paired<T>>, skipped: &mut Vec<SkipReason>) {
@@ -89,11 +164,7 @@ impl<T> Pairer<T> {
             let newest = heads.iter().copied().max().unwrap_or(i64::MIN);
             let oldest = heads.iter().copied().min().unwrap_or(i64::MIN);
             if newest - oldest <= self.tolerance_ns {
-                let (Some(p), Some(f), Some(t)) = (
-                    self.queues[0].pop_front(),
-                    self.queues[1].pop_front(),
-                    self.queues[2].pop_front(),
-                ) else {
+                let (Some(p), Some(f), Some(t)) = (self.pop(0), self.pop(1), self.pop(2)) else {
                     return;
                 };
                 paired.push(Paired {
@@ -105,7 +176,7 @@ impl<T> Pairer<T> {
             // The oldest head can never pair: every later pose of the others is newer still.
             for (i, body) in Body::ALL.iter().enumerate() {
                 if heads[i] < newest - self.tolerance_ns {
-                    self.queues[i].pop_front();
+                    self.pop(i);
                     skipped.push(SkipReason::Unpaired(*body));
                 }
             }
@@ -115,14 +186,14 @@ impl<T> Pairer<T> {
     /// Ends the stream: whatever is still waiting is unpaired.
     pub fn finish(&mut self, skipped: &mut Vec<SkipReason>) {
         for (i, body) in Body::ALL.iter().enumerate() {
-            for _ in self.queues[i].drain(..) {
+            while self.pop(i).is_some() {
                 skipped.push(SkipReason::Unpaired(*body));
             }
         }
     }
 
     /// Poses waiting for partners (bounded by the tracker's rate times the tolerance,
-    /// plus one body's worth if another stops).
+    /// plus one body's worth if another stops, and by the limits).
     pub fn pending(&self) -> usize {
         self.queues.iter().map(VecDeque::len).sum()
     }
@@ -130,8 +201,11 @@ impl<T> Pairer<T> {
     /// Drops poses older than `stamp_ns` (for a live node whose tracker went quiet).
     pub fn drop_older_than(&mut self, stamp_ns: i64, skipped: &mut Vec<SkipReason>) {
         for (i, body) in Body::ALL.iter().enumerate() {
-            while self.queues[i].front().is_some_and(|(s, _)| *s < stamp_ns) {
-                self.queues[i].pop_front();
+            while self.queues[i]
+                .front()
+                .is_some_and(|(s, _, _)| *s < stamp_ns)
+            {
+                self.pop(i);
                 skipped.push(SkipReason::Unpaired(*body));
             }
         }

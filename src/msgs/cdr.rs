@@ -62,3 +62,58 @@ pub fn from_cdr<M: DeserializeOwned>(bytes: &[u8]) -> Result<M, CdrError> {
         reason: e.to_string(),
     })
 }
+
+/// Reads a CDR string strictly: its length counts a terminating NUL, which must be there
+/// and be the only one. `cdr-encoding` alone accepts a string whose last byte is not NUL
+/// (dropping that byte), so a truncated or corrupt string would pass as a shorter one.
+/// A length of 0 (no terminator at all) is read as the empty string, as some DDS
+/// implementations write it. Other formats (YAML, JSON) hand over text, taken as it is.
+pub(crate) fn strict_string<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    d.deserialize_bytes(StrictString)
+}
+
+/// [`strict_string`] for each element of a `string[]`.
+pub(crate) fn strict_strings<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Vec<String>, D::Error> {
+    #[derive(serde::Deserialize)]
+    struct S(#[serde(deserialize_with = "strict_string")] String);
+    let v: Vec<S> = serde::Deserialize::deserialize(d)?;
+    Ok(v.into_iter().map(|s| s.0).collect())
+}
+
+struct StrictString;
+
+impl serde::de::Visitor<'_> for StrictString {
+    type Value = String;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a NUL-terminated UTF-8 string")
+    }
+
+    fn visit_bytes<E: serde::de::Error>(self, v: &[u8]) -> Result<String, E> {
+        let text = match v.split_last() {
+            None => return Ok(String::new()),
+            Some((0, text)) => text,
+            Some((last, _)) => {
+                return Err(E::custom(format!(
+                    "string of {} bytes does not end in NUL (last byte {last:#04x})",
+                    v.len()
+                )))
+            }
+        };
+        if let Some(i) = text.iter().position(|b| *b == 0) {
+            return Err(E::custom(format!(
+                "string of {} bytes has a NUL at byte {i}, before its end",
+                v.len()
+            )));
+        }
+        std::str::from_utf8(text)
+            .map(str::to_owned)
+            .map_err(|e| E::custom(format!("string is not UTF-8: {e}")))
+    }
+
+    fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<String, E> {
+        Ok(v.to_owned())
+    }
+}

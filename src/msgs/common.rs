@@ -50,6 +50,7 @@ impl Time {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
     pub stamp: Time,
+    #[serde(deserialize_with = "super::cdr::strict_string")]
     pub frame_id: String,
 }
 ros_message!(
@@ -229,6 +230,7 @@ ros_message!(
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct JointState {
     pub header: Header,
+    #[serde(deserialize_with = "super::cdr::strict_strings")]
     pub name: Vec<String>,
     pub position: Vec<f64>,
     pub velocity: Vec<f64>,

@@ -20,6 +20,7 @@ pub struct LegJointAngles {
     pub knee_medial: f64,
     pub knee_gap: f64,
     pub knee_rotation: f64,
+    #[serde(deserialize_with = "super::cdr::strict_string")]
     pub procedure: String,
 }
 ros_message!(

@@ -371,3 +371,53 @@ fn transform_from_an_isometry_is_translation_and_unit_quaternion() {
         assert!((got - want).abs() < 1e-15, "{q:?}");
     }
 }
+
+/// `header` of a PoseStamped, little endian: stamp 1 s 2 ns, then `frame` as its bytes
+/// with the length field `len`.
+fn pose_with_frame(len: u32, frame: &[u8]) -> Vec<u8> {
+    let mut b = vec![0x00, 0x01, 0x00, 0x00];
+    b.extend(1i32.to_le_bytes());
+    b.extend(2u32.to_le_bytes());
+    b.extend(len.to_le_bytes());
+    b.extend(frame);
+    while (b.len() - 4) % 8 != 0 {
+        b.push(0);
+    }
+    for v in [0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0] {
+        b.extend(v.to_le_bytes());
+    }
+    b
+}
+
+#[test]
+fn a_string_must_end_in_its_one_nul() {
+    let p = from_cdr::<PoseStamped>(&pose_with_frame(6, b"world\0")).unwrap();
+    assert_eq!(p.header.frame_id, "world");
+    // The same length, the terminator replaced: refused, not read as "worl".
+    let e = from_cdr::<PoseStamped>(&pose_with_frame(6, b"worldX")).unwrap_err();
+    assert!(e.to_string().contains("does not end in NUL"), "{e}");
+    let e = from_cdr::<PoseStamped>(&pose_with_frame(6, b"wo\0ld\0")).unwrap_err();
+    assert!(e.to_string().contains("NUL at byte 2"), "{e}");
+    // Length 0 (no terminator at all), as some DDS write "": the empty string.
+    let p = from_cdr::<PoseStamped>(&pose_with_frame(0, b"")).unwrap();
+    assert_eq!(p.header.frame_id, "");
+    // The names of a JointState and the procedure of a command are read the same way.
+    let mut j = to_cdr(&JointState {
+        name: vec!["ab".into()],
+        ..JointState::default()
+    })
+    .unwrap();
+    let at = j.windows(3).position(|w| w == b"ab\0").unwrap();
+    j[at + 2] = b'c';
+    let e = from_cdr::<JointState>(&j).unwrap_err();
+    assert!(e.to_string().contains("does not end in NUL"), "{e}");
+    let mut a = to_cdr(&LegJointAngles {
+        procedure: "tka".into(),
+        ..LegJointAngles::default()
+    })
+    .unwrap();
+    let n = a.len();
+    assert_eq!(&a[n - 4..], b"tka\0");
+    a[n - 1] = b'!';
+    assert!(from_cdr::<LegJointAngles>(&a).is_err());
+}

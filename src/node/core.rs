@@ -378,6 +378,23 @@ impl Core {
         l.parameters(&l.estimate())
     }
 
+    /// A message on a command topic (an index into [`diagnostics::COMMAND_TOPICS`]) that
+    /// did not decode.
+    pub fn malformed_command(&mut self, topic: usize, why: &str) {
+        self.commands.malformed(topic, why);
+    }
+
+    /// A message on a tracking topic that did not decode.
+    pub fn malformed_pose(&mut self, body: Body, why: &str, now: Instant) {
+        self.tracking.malformed(body, why, now);
+    }
+
+    /// Tracking faults (time faults, refused frames, full queues, malformed messages)
+    /// since the last call: (kind, what), for throttled logging.
+    pub fn tracking_faults(&mut self) -> Vec<(&'static str, String)> {
+        self.tracking.take_faults()
+    }
+
     /// Staleness check: `Some(stale)` when tracking went stale or fresh again.
     pub fn tick(&mut self, now: Instant) -> Option<bool> {
         self.tracking.tick(now)
@@ -399,6 +416,7 @@ impl Core {
                     &self.tracking.counts,
                     stale,
                     self.tracking.last_invalid,
+                    self.tracking.fault_active(now),
                     &self.outputs,
                 ),
                 diagnostics::calibration_status(
@@ -730,7 +748,7 @@ mod tests {
         let now = Instant::now();
         let before = c.on_angles(&angles(0.01), now).unwrap();
         c.target_sent(true);
-        for k in 0..50 {
+        for k in 1..=50 {
             track(&mut c, k, "world", [0.0, 0.0, 0.0], ID, now);
         }
         let msg = c.learn_tick().unwrap();

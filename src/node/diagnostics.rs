@@ -59,17 +59,39 @@ pub struct CommandStats {
     pub last_was_rejected: bool,
     /// Foot targets DDS refused to send (counted among `accepted`).
     pub targets: SendStats,
+    /// Messages that did not decode, per topic ([`COMMAND_TOPICS`] order).
+    pub malformed: [u64; 2],
+    /// `topic: reason` of the last malformed message ("" before any).
+    pub last_malformed: String,
+    /// The most recent command message was malformed (WARN until one decodes).
+    pub last_was_malformed: bool,
 }
+
+/// The command topics by their parameter name, the order of [`CommandStats::malformed`].
+pub const COMMAND_TOPICS: [&str; 2] = ["desired_joint_angles", "desired_joint_states"];
 
 impl CommandStats {
     pub fn accept(&mut self) {
         self.accepted += 1;
         self.last_was_rejected = false;
+        self.last_was_malformed = false;
+    }
+
+    /// A message on command topic `topic` (an index into [`COMMAND_TOPICS`]) that did
+    /// not decode.
+    pub fn malformed(&mut self, topic: usize, reason: &str) {
+        let Some(name) = COMMAND_TOPICS.get(topic) else {
+            return;
+        };
+        self.malformed[topic] += 1;
+        self.last_was_malformed = true;
+        self.last_malformed = format!("{name}: {reason}");
     }
 
     pub fn reject(&mut self, field: &str, reason: &str) {
         self.rejected += 1;
         self.last_was_rejected = true;
+        self.last_was_malformed = false;
         // Rejection messages already start with their field; do not say it twice.
         self.last_rejection = if reason.starts_with(&format!("{field}:")) {
             reason.to_owned()
@@ -88,7 +110,9 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
 
 /// The command status. `tracking_stale`: targets fall back to the URDF `pelvis` frame.
 pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
-    let (level, message) = if s.last_was_rejected {
+    let (level, message) = if s.last_was_malformed {
+        (WARN, format!("malformed message on {}", s.last_malformed))
+    } else if s.last_was_rejected {
         (WARN, format!("command rejected: {}", s.last_rejection))
     } else if s.targets.failing() {
         (
@@ -114,6 +138,9 @@ pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> Di
             kv("stale", tracking_stale),
             kv("last_rejection", &s.last_rejection),
             kv("not_sent", s.targets.not_sent),
+            kv("malformed_desired_joint_angles", s.malformed[0]),
+            kv("malformed_desired_joint_states", s.malformed[1]),
+            kv("last_malformed", &s.last_malformed),
         ],
     }
 }
@@ -127,12 +154,15 @@ pub struct TrackingOutputs {
 }
 
 /// The tracking status: WARN while any body is stale, ERROR while the latest pose or
-/// sample was refused (NaN, non-unit quaternion, degenerate geometry), else OK.
+/// sample was refused (NaN, non-unit quaternion, degenerate geometry), WARN while a time
+/// fault or malformed message is recent (`fault`: see
+/// [`super::tracking::FAULT_WARN_FOR`]), else OK. Every kind of fault has its count.
 pub fn tracking_status(
     node: &str,
     c: &TrackingCounts,
     stale: [bool; 3],
     last_invalid: bool,
+    fault: bool,
     outputs: &TrackingOutputs,
 ) -> DiagnosticStatus {
     let names = ["pelvis", "femur", "tibia"];
@@ -143,9 +173,17 @@ pub fn tracking_status(
         .map(|(n, _)| *n)
         .collect();
     let (level, message) = if !stale_names.is_empty() {
-        (WARN, format!("stale: {}", stale_names.join(", ")))
+        // A body whose poses are all refused is stale too: say why.
+        let why = if fault {
+            format!("; {}", c.last_fault)
+        } else {
+            String::new()
+        };
+        (WARN, format!("stale: {}{why}", stale_names.join(", ")))
     } else if last_invalid {
         (ERROR, format!("pose refused: {}", c.last_rejection))
+    } else if fault {
+        (WARN, c.last_fault.clone())
     } else if outputs.model_error.failing() {
         (
             WARN,
@@ -171,6 +209,17 @@ pub fn tracking_status(
             kv("stale_samples", c.stale_samples),
             kv("unpaired", c.unpaired),
             kv("out_of_order", c.out_of_order),
+            kv("future_stamps", c.future_stamps),
+            kv("past_stamps", c.past_stamps),
+            kv("zero_stamps", c.zero_stamps),
+            kv("duplicate_stamps", c.duplicate_stamps),
+            kv("clock_steps", c.clock_steps),
+            kv("frame_id_too_long", c.frame_id_too_long),
+            kv("queue_full", c.queue_full),
+            kv("malformed_pelvis", c.malformed[0]),
+            kv("malformed_femur", c.malformed[1]),
+            kv("malformed_tibia", c.malformed[2]),
+            kv("last_fault", &c.last_fault),
             kv("not_sent", outputs.model_error.not_sent),
             kv("joint_states_not_sent", outputs.joint_states.not_sent),
             kv("tf_not_sent", outputs.tf.not_sent),
@@ -255,22 +304,22 @@ mod tests {
         let c = TrackingCounts::default();
         let o = TrackingOutputs::default();
         assert_eq!(
-            tracking_status("leg_dh", &c, [false, true, false], false, &o).level,
+            tracking_status("leg_dh", &c, [false, true, false], false, false, &o).level,
             WARN
         );
         assert_eq!(
             value(
-                &tracking_status("leg_dh", &c, [false, true, false], false, &o),
+                &tracking_status("leg_dh", &c, [false, true, false], false, false, &o),
                 "stale"
             ),
             "femur"
         );
         assert_eq!(
-            tracking_status("leg_dh", &c, [false; 3], true, &o).level,
+            tracking_status("leg_dh", &c, [false; 3], true, false, &o).level,
             ERROR
         );
         assert_eq!(
-            tracking_status("leg_dh", &c, [false; 3], false, &o).level,
+            tracking_status("leg_dh", &c, [false; 3], false, false, &o).level,
             OK
         );
     }
@@ -311,12 +360,26 @@ mod tests {
         o.model_error.not_sent();
         o.joint_states.not_sent();
         o.joint_states.not_sent();
-        let st = tracking_status("leg_dh", &TrackingCounts::default(), [false; 3], false, &o);
+        let st = tracking_status(
+            "leg_dh",
+            &TrackingCounts::default(),
+            [false; 3],
+            false,
+            false,
+            &o,
+        );
         assert_eq!(st.level, WARN);
         assert_eq!(value(&st, "not_sent"), "1");
         assert_eq!(value(&st, "joint_states_not_sent"), "2");
         o.model_error.sent();
-        let st = tracking_status("leg_dh", &TrackingCounts::default(), [false; 3], false, &o);
+        let st = tracking_status(
+            "leg_dh",
+            &TrackingCounts::default(),
+            [false; 3],
+            false,
+            false,
+            &o,
+        );
         assert_eq!(st.level, OK);
     }
 }

@@ -316,6 +316,132 @@ fn logged_response(what: &str, r: Result<(), ros2_client::WriteError<()>>) {
     }
 }
 
+/// One log line and /rosout line per `key` and second, with the count held back since.
+fn throttled_warn(node: &Node, throttle: &mut Throttle, key: &'static str, line: &str) {
+    if let Some(held) = throttle.report(key, Instant::now()) {
+        let more = if held > 0 {
+            format!(" ({held} more like it suppressed in the last second)")
+        } else {
+            String::new()
+        };
+        tracing::warn!("{line}{more}");
+        rosout!(*node, ros2_client::ros2::LogLevel::Warn, "{}{}", line, more);
+    }
+}
+
+/// A subscribed input, for the messages on it that do not decode.
+#[derive(Debug, Clone, Copy)]
+enum Input {
+    /// An index into [`super::diagnostics::COMMAND_TOPICS`].
+    Command(usize),
+    Pose(Body),
+}
+
+impl Input {
+    /// The throttle key of its malformed messages.
+    fn key(self) -> &'static str {
+        match self {
+            Input::Command(0) => "malformed desired_joint_angles",
+            Input::Command(_) => "malformed desired_joint_states",
+            Input::Pose(Body::Pelvis) => "malformed pelvis",
+            Input::Pose(Body::Femur) => "malformed femur",
+            Input::Pose(Body::Tibia) => "malformed tibia",
+        }
+    }
+}
+
+/// What RustDDS says of a sample it could not decode, without the topic and type it
+/// appends (the log line names the topic already). `None`: not a bad message but a
+/// middleware failure.
+fn malformed_reason(e: &ros2_client::ros2::ReadError) -> Option<String> {
+    use ros2_client::ros2::ReadError;
+    match e {
+        ReadError::Deserialization { reason } => {
+            let cut = reason
+                .find("Topic =")
+                .map_or(reason.as_str(), |i| &reason[..i]);
+            Some(cut.trim_end_matches([' ', ',']).to_owned())
+        }
+        ReadError::Malformed => Some("malformed sample metadata".to_owned()),
+        _ => None,
+    }
+}
+
+/// The throttles of the event loop: log lines (per key and second) and immediate
+/// /diagnostics (per key and diagnostics period; the periodic one carries the rest).
+struct Throttles {
+    log: Throttle,
+    diag: Throttle,
+}
+
+/// A sample on `input`'s subscription that did not decode: counted per topic in the
+/// status of its input, logged once per topic and second, and one immediate
+/// /diagnostics per topic and period. The stream goes on with the next sample (RustDDS
+/// moves its read position past a sample that fails to decode).
+fn on_read_error(
+    node: &Node,
+    out: &Outputs,
+    core: &mut Core,
+    t: &mut Throttles,
+    input: Input,
+    topic: &str,
+    e: &ros2_client::ros2::ReadError,
+) {
+    let Some(why) = malformed_reason(e) else {
+        throttled_warn(node, &mut t.log, "read error", &format!("{topic}: {e}"));
+        return;
+    };
+    let now = Instant::now();
+    match input {
+        Input::Command(i) => core.malformed_command(i, &why),
+        Input::Pose(body) => core.malformed_pose(body, &why, now),
+    }
+    let key = input.key();
+    throttled_warn(
+        node,
+        &mut t.log,
+        key,
+        &format!("{topic}: malformed message dropped: {why} (counted on /diagnostics)"),
+    );
+    if t.diag.report(key, now).is_some() {
+        out.diagnostics(core.diagnostics(now));
+    }
+}
+
+/// A refused command: logged once per field and second, one immediate /diagnostics per
+/// field and period.
+fn on_rejected(
+    node: &Node,
+    out: &Outputs,
+    core: &mut Core,
+    t: &mut Throttles,
+    source: &str,
+    e: &super::commands::Rejection,
+) {
+    throttled_warn(
+        node,
+        &mut t.log,
+        e.field(),
+        &format!("{source} rejected: {e}"),
+    );
+    if t.diag.report(e.field(), Instant::now()).is_some() {
+        out.diagnostics(core.diagnostics(Instant::now()));
+    }
+}
+
+/// The tracking faults of the last pose: logged once per kind and second, one immediate
+/// /diagnostics per kind and period.
+fn log_tracking_faults(node: &Node, out: &Outputs, core: &mut Core, t: &mut Throttles) {
+    let mut publish = false;
+    for (kind, what) in core.tracking_faults() {
+        throttled_warn(node, &mut t.log, kind, &format!("tracking: {what}"));
+        publish |= t.diag.report(kind, Instant::now()).is_some();
+    }
+    if publish {
+        out.diagnostics(core.diagnostics(Instant::now()));
+    }
+}
+
 async fn run_async(
     id: NodeId,
     names: Names,
@@ -480,30 +606,11 @@ async fn run_async(
         let mut diag_timer = tokio::time::interval(period(core.settings()));
         // Rejections: one log and /rosout line per reason and second, one immediate
         // /diagnostics per reason and period (the periodic one carries the rest).
-        let mut log_throttle = Throttle::new(Duration::from_secs(1));
-        let mut diag_throttle = Throttle::new(period(core.settings()));
+        let mut throttles = Throttles {
+            log: Throttle::new(Duration::from_secs(1)),
+            diag: Throttle::new(period(core.settings())),
+        };
 
-        let mut reject =
-            |node: &Node, source: &str, e: &super::commands::Rejection| -> &'static str {
-                let now = Instant::now();
-                if let Some(held) = log_throttle.report(e.field(), now) {
-                    let more = if held > 0 {
-                        format!(" ({held} more like it suppressed in the last second)")
-                    } else {
-                        String::new()
-                    };
-                    tracing::warn!("{source} rejected: {e}{more}");
-                    rosout!(
-                        *node,
-                        ros2_client::ros2::LogLevel::Warn,
-                        "{} rejected: {}{}",
-                        source,
-                        e,
-                        more
-                    );
-                }
-                e.field()
-            };
         let on_target = |node: &Node, out: &Outputs, core: &mut Core, target: PoseStamped| {
             let r = send(&out.foot_target, target);
             core.target_sent(r.is_ok());
@@ -581,38 +688,40 @@ async fn run_async(
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
                         Ok(target) => on_target(&node, &out, &mut core, target),
-                        Err(e) => {
-                            let field = reject(&node, "desired_joint_angles", &e);
-                            if diag_throttle.report(field, Instant::now()).is_some() {
-                                out.diagnostics(core.diagnostics(Instant::now()));
-                            }
-                        }
+                        Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_angles", &e),
                     },
-                    Err(e) => tracing::warn!("desired_joint_angles: unreadable message: {e:?}"),
+                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(0), &n.angles, &e),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
                         Ok(target) => on_target(&node, &out, &mut core, target),
-                        Err(e) => {
-                            let field = reject(&node, "desired_joint_states", &e);
-                            if diag_throttle.report(field, Instant::now()).is_some() {
-                                out.diagnostics(core.diagnostics(Instant::now()));
-                            }
-                        }
+                        Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_states", &e),
                     },
-                    Err(e) => tracing::warn!("desired_joint_states: unreadable message: {e:?}"),
+                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(1), &n.states, &e),
                 },
-                Some(r) = pelvis.next() => if let Ok((msg, _)) = r {
-                    on_pose(&node, &mut core, &out, Body::Pelvis, msg);
-                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                Some(r) = pelvis.next() => match r {
+                    Ok((msg, _)) => {
+                        on_pose(&node, &mut core, &out, Body::Pelvis, msg);
+                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
+                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                    }
+                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Pelvis), &n.pelvis, &e),
                 },
-                Some(r) = femur.next() => if let Ok((msg, _)) = r {
-                    on_pose(&node, &mut core, &out, Body::Femur, msg);
-                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                Some(r) = femur.next() => match r {
+                    Ok((msg, _)) => {
+                        on_pose(&node, &mut core, &out, Body::Femur, msg);
+                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
+                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                    }
+                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Femur), &n.femur, &e),
                 },
-                Some(r) = tibia.next() => if let Ok((msg, _)) = r {
-                    on_pose(&node, &mut core, &out, Body::Tibia, msg);
-                    staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                Some(r) = tibia.next() => match r {
+                    Ok((msg, _)) => {
+                        on_pose(&node, &mut core, &out, Body::Tibia, msg);
+                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
+                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
+                    }
+                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Tibia), &n.tibia, &e),
                 },
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
@@ -695,7 +804,7 @@ async fn run_async(
                 let new_period = period(core.settings());
                 if new_period != old_period {
                     diag_timer = tokio::time::interval(new_period);
-                    diag_throttle.set_period(new_period);
+                    throttles.diag.set_period(new_period);
                 }
                 // tracking_timeout may have changed.
                 staleness

@@ -5,6 +5,14 @@
 //!
 //! Staleness is judged by arrival time (a monotonic clock), not header stamps: a bag
 //! played back keeps its recorded stamps, and the tracker's clock need not be ours.
+//!
+//! For the same reason a stamp is judged against its arrival only relative to the
+//! stream: a pose's offset (stamp minus arrival) is compared with the offsets the three
+//! bodies have shown lately, and one more than [`MAX_STAMP_JUMP`] ahead or behind their
+//! median is refused (a future or past stamp), so one wild stamp costs only its own pose
+//! and a body whose clock disagrees with the other two is refused while it does. When
+//! the others follow a body's jump (the tracker's clock stepped), the majority moves with
+//! it, and each body's pairing restarts at its first pose on the new clock.
 
 use std::time::{Duration, Instant};
 
@@ -15,13 +23,38 @@ use crate::measure::{Body, Measurer, Outcome, RigidPose, Sampler, SkipReason, Tr
 /// A measured sample, ready to publish (its tags are the poses' arrival times).
 pub type Sample = crate::measure::Sample<Instant>;
 
+/// Largest jump of a pose's offset (header stamp minus arrival) from what the bodies
+/// showed lately. Far above arrival jitter (well under 10 ms on one host or a LAN) and
+/// the node's own hiccups, below the smallest clock step worth catching (1 s).
+pub const MAX_STAMP_JUMP: Duration = Duration::from_millis(500);
+
+/// How long `/diagnostics` stays WARN after a time fault or a malformed message: one
+/// period of the default `diagnostics_period`, so a monitor that only reads the periodic
+/// status still sees a fault that lasted a single pose.
+pub const FAULT_WARN_FOR: Duration = Duration::from_secs(1);
+
 /// Counters for diagnostics.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackingCounts {
     pub measured: u64,
     pub rejected: u64,
     pub unpaired: u64,
+    /// Poses whose stamp was behind the body's previous one.
     pub out_of_order: u64,
+    /// Poses stamped more than [`MAX_STAMP_JUMP`] ahead of, or behind, the stream.
+    pub future_stamps: u64,
+    pub past_stamps: u64,
+    pub zero_stamps: u64,
+    pub duplicate_stamps: u64,
+    /// Times the stamps of a body stepped and its pairing restarted.
+    pub clock_steps: u64,
+    pub frame_id_too_long: u64,
+    /// Poses dropped, oldest first, from a full pairing queue.
+    pub queue_full: u64,
+    /// Messages on each tracking topic that did not decode (pelvis, femur, tibia).
+    pub malformed: [u64; 3],
+    /// The latest time fault or malformed message ("" before any).
+    pub last_fault: String,
     /// Paired samples refused because a pose in them had arrived too long ago.
     pub stale_samples: u64,
     /// Times the tracking went from fresh to stale.
@@ -44,6 +77,30 @@ pub struct TrackingState {
     pub counts: TrackingCounts,
     outcomes: Vec<Outcome<Instant>>,
     skipped: Vec<SkipReason>,
+    /// Offsets are measured from the first arrival.
+    base: Option<Instant>,
+    /// Per body: the offset (ns) of the last pose seen, and of the last accepted, with
+    /// their arrivals.
+    seen: [Option<(i64, Instant)>; 3],
+    good: [Option<(i64, Instant)>; 3],
+    /// The offset the last clock step moved to, and when.
+    last_step: Option<(i64, Instant)>,
+    last_fault_at: Option<Instant>,
+    /// Faults since the last [`take_faults`](Self::take_faults): (kind, what).
+    faults: Vec<(&'static str, String)>,
+}
+
+/// The diagnostics key of each refusal (also the key its log line is throttled by).
+fn fault_kind(s: &SkipReason) -> Option<(&'static str, Body, &'static str)> {
+    Some(match *s {
+        SkipReason::OutOfOrder(b) => ("out_of_order", b, "stamp behind its previous one"),
+        SkipReason::Duplicate(b) => ("duplicate_stamps", b, "stamp equal to its previous one"),
+        SkipReason::ZeroStamp(b) => ("zero_stamps", b, "zero stamp (not stamped)"),
+        SkipReason::FrameIdTooLong(b) => ("frame_id_too_long", b, "frame_id longer than 256 bytes"),
+        SkipReason::QueueFull(b) => ("queue_full", b, "pairing queue full, oldest pose dropped"),
+        SkipReason::ClockStep(b) => ("clock_steps", b, "stamps stepped back, pairing restarted"),
+        SkipReason::Unpaired(_) => return None,
+    })
 }
 
 impl TrackingState {
@@ -61,6 +118,76 @@ impl TrackingState {
             counts: TrackingCounts::default(),
             outcomes: Vec::new(),
             skipped: Vec::new(),
+            base: None,
+            seen: [None; 3],
+            good: [None; 3],
+            last_step: None,
+            last_fault_at: None,
+            faults: Vec::new(),
+        }
+    }
+
+    /// A time fault or malformed message happened within [`FAULT_WARN_FOR`].
+    pub fn fault_active(&self, now: Instant) -> bool {
+        self.last_fault_at
+            .is_some_and(|t| now.saturating_duration_since(t) < FAULT_WARN_FOR)
+    }
+
+    /// The faults since the last call, (kind, what), for logging.
+    pub fn take_faults(&mut self) -> Vec<(&'static str, String)> {
+        std::mem::take(&mut self.faults)
+    }
+
+    fn fault(&mut self, kind: &'static str, what: String, now: Instant) {
+        self.last_fault_at = Some(now);
+        self.counts.last_fault.clone_from(&what);
+        self.faults.push((kind, what));
+    }
+
+    /// A message on `body`'s topic that did not decode.
+    pub fn malformed(&mut self, body: Body, why: &str, now: Instant) {
+        self.counts.malformed[body as usize] += 1;
+        self.fault(
+            "malformed",
+            format!("{}: malformed message: {why}", body.name()),
+            now,
+        );
+    }
+
+    /// Signed nanoseconds from the first arrival to `t`.
+    fn arrival_ns(&mut self, t: Instant) -> i64 {
+        let base = *self.base.get_or_insert(t);
+        match t.checked_duration_since(base) {
+            Some(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+            None => -i64::try_from(base.duration_since(t).as_nanos()).unwrap_or(i64::MAX),
+        }
+    }
+
+    /// The offset a pose of body `b` should have: the median of its own last accepted
+    /// offset and the other bodies' last seen ones, among those still fresh. With two
+    /// that disagree, the body's own wins (no majority). Without its own (its first pose,
+    /// or it is stale), the other two if they agree; else none: the pose defines its
+    /// body's clock.
+    fn reference(&self, b: usize, now: Instant) -> Option<i64> {
+        let fresh = |v: Option<(i64, Instant)>| {
+            v.filter(|(_, at)| self.fresh(Some(*at), now))
+                .map(|(o, _)| o)
+        };
+        let own = fresh(self.good[b]);
+        let others = (fresh(self.seen[(b + 1) % 3]), fresh(self.seen[(b + 2) % 3]));
+        match (own, others) {
+            (Some(own), (Some(x), Some(y))) => {
+                let mut v = [own, x, y];
+                v.sort_unstable();
+                Some(v[1])
+            }
+            (Some(own), _) => Some(own),
+            (None, (Some(x), Some(y)))
+                if x.saturating_sub(y).unsigned_abs() <= MAX_STAMP_JUMP.as_nanos() as u64 =>
+            {
+                Some(x)
+            }
+            (None, _) => None,
         }
     }
 
@@ -130,7 +257,7 @@ impl TrackingState {
             if let Some(newest) = self.newest_stamp {
                 let horizon = newest.saturating_sub(self.timeout.as_nanos() as i64);
                 self.sampler.drop_older_than(horizon, &mut self.skipped);
-                self.tally();
+                self.tally(now);
             }
         }
         if stale == self.was_stale {
@@ -143,13 +270,25 @@ impl TrackingState {
         Some(stale)
     }
 
-    fn tally(&mut self) {
-        for s in self.skipped.drain(..) {
+    fn tally(&mut self, now: Instant) {
+        let skipped = std::mem::take(&mut self.skipped);
+        for s in &skipped {
+            let c = &mut self.counts;
             match s {
-                SkipReason::Unpaired(_) => self.counts.unpaired += 1,
-                SkipReason::OutOfOrder(_) => self.counts.out_of_order += 1,
+                SkipReason::Unpaired(_) => c.unpaired += 1,
+                SkipReason::OutOfOrder(_) => c.out_of_order += 1,
+                SkipReason::Duplicate(_) => c.duplicate_stamps += 1,
+                SkipReason::ZeroStamp(_) => c.zero_stamps += 1,
+                SkipReason::FrameIdTooLong(_) => c.frame_id_too_long += 1,
+                SkipReason::QueueFull(_) => c.queue_full += 1,
+                SkipReason::ClockStep(_) => c.clock_steps += 1,
+            }
+            if let Some((kind, body, what)) = fault_kind(s) {
+                self.fault(kind, format!("{}: {what}", body.name()), now);
             }
         }
+        self.skipped = skipped;
+        self.skipped.clear();
     }
 
     /// One pose arrived at `at`. The samples it completed go to `out` (usually zero or
@@ -173,21 +312,67 @@ impl TrackingState {
             self.last_stamp = [None; 3];
             self.newest_stamp = None;
         }
-        self.last_arrival[b] = Some(now);
-        self.last_stamp[b] = Some(stamp_ns);
-        self.newest_stamp = Some(self.newest_stamp.map_or(stamp_ns, |n| n.max(stamp_ns)));
-        if body == Body::Pelvis {
-            match RigidPose::from_parts("pelvis", pose.position, pose.orientation) {
-                Ok(p) => self.pelvis = Some((p, pose.frame_id.clone(), now)),
-                Err(_) => self.pelvis = None,
+        if let Some(why) = self.sampler.screen(body, &pose) {
+            self.skipped.push(why);
+            self.tally(now);
+            return;
+        }
+        let offset = stamp_ns.saturating_sub(self.arrival_ns(now));
+        self.seen[b] = Some((offset, now));
+        let jump = MAX_STAMP_JUMP.as_nanos() as i64;
+        if let Some(reference) = self.reference(b, now) {
+            let off_by = offset.saturating_sub(reference);
+            if off_by.abs() > jump {
+                let (kind, what) = if off_by > 0 {
+                    self.counts.future_stamps += 1;
+                    ("future_stamps", "ahead of")
+                } else {
+                    self.counts.past_stamps += 1;
+                    ("past_stamps", "behind")
+                };
+                let secs = off_by.unsigned_abs() as f64 * 1e-9;
+                self.fault(
+                    kind,
+                    format!(
+                        "{}: stamp {secs:.3} s {what} the tracker's clock (more than {} ms)",
+                        body.name(),
+                        MAX_STAMP_JUMP.as_millis()
+                    ),
+                    now,
+                );
+                return;
             }
         }
+        // Accepted against the others, but away from the body's own clock: the clock
+        // stepped (counted once for all the bodies that follow it), and this body's
+        // pairing restarts at this pose.
+        if let Some((own, _)) = self.good[b] {
+            if offset.saturating_sub(own).abs() > jump {
+                let same_step = self.last_step.is_some_and(|(o, at)| {
+                    offset.saturating_sub(o).abs() <= jump
+                        && now.saturating_duration_since(at) < FAULT_WARN_FOR
+                });
+                self.sampler.restart(body, &mut self.skipped);
+                if !same_step {
+                    self.skipped.push(SkipReason::ClockStep(body));
+                }
+                self.last_step = Some((offset, now));
+                self.last_stamp[b] = None;
+            }
+        }
+        self.good[b] = Some((offset, now));
         let timeout = self.timeout;
         let fresh = |tags: &[Instant; 3]| {
             tags.iter()
                 .all(|t| now.saturating_duration_since(*t) <= timeout)
         };
-        self.sampler.push(
+        let pelvis = (body == Body::Pelvis).then(|| {
+            (
+                RigidPose::from_parts("pelvis", pose.position, pose.orientation),
+                pose.frame_id.clone(),
+            )
+        });
+        let accepted = self.sampler.push(
             body,
             pose,
             measurer,
@@ -195,7 +380,15 @@ impl TrackingState {
             &mut self.outcomes,
             &mut self.skipped,
         );
-        self.tally();
+        self.tally(now);
+        if accepted {
+            self.last_arrival[b] = Some(now);
+            self.last_stamp[b] = Some(stamp_ns);
+            self.newest_stamp = Some(self.newest_stamp.map_or(stamp_ns, |n| n.max(stamp_ns)));
+            if let Some((p, frame)) = pelvis {
+                self.pelvis = p.ok().map(|p| (p, frame, now));
+            }
+        }
         for o in self.outcomes.drain(..) {
             match o {
                 Outcome::Measured(s) => {
@@ -322,5 +515,147 @@ mod tests {
         s.push(Body::Tibia, posed(1, arrival(late, -0.453)), &m, &mut out);
         assert!(out.is_empty());
         assert_eq!(s.counts.stale_samples, 1);
+    }
+
+    const MS: i64 = 1_000_000;
+    /// Stamps far from zero (1000 s); the tracker's clock is not ours.
+    const S0: i64 = 1_000_000 * MS;
+
+    /// One instant of a 125 Hz tracker: the three bodies at `stamps`, all arriving at
+    /// `at`, with a staleness check after each pose as the node does. Samples measured.
+    fn instant(s: &mut TrackingState, m: &Measurer, stamps: [i64; 3], at: Instant) -> usize {
+        let mut out = Vec::new();
+        for (b, (st, z)) in Body::ALL.iter().zip(stamps.iter().zip([0.0, 0.0, -0.453])) {
+            s.push(*b, posed(*st, arrival(at, z)), m, &mut out);
+            s.tick(at);
+        }
+        out.len()
+    }
+
+    fn run(
+        s: &mut TrackingState,
+        stamps: impl Fn(i64) -> [i64; 3],
+        ks: std::ops::Range<i64>,
+        t0: Instant,
+    ) -> usize {
+        let m = LegConfig::builtin().measurer().unwrap();
+        ks.map(|k| {
+            let at = t0 + Duration::from_millis(8 * k as u64);
+            instant(s, &m, stamps(k), at)
+        })
+        .sum()
+    }
+
+    fn on_time(k: i64) -> [i64; 3] {
+        [S0 + 8 * MS * k; 3]
+    }
+
+    #[test]
+    fn one_far_future_stamp_is_dropped_and_the_stream_goes_on() {
+        // Instant 3's pelvis stamped 2^31 s: only that sample is lost (10 of 11).
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let future = (1i64 << 31) * 1_000_000_000;
+        let stamps = |k| {
+            let mut st = on_time(k);
+            if k == 3 {
+                st[0] = future;
+            }
+            st
+        };
+        assert_eq!(run(&mut s, stamps, 0..11, t0), 10);
+        assert_eq!(s.counts.future_stamps, 1);
+        assert_eq!(s.counts.out_of_order, 0);
+        assert!(
+            s.counts.last_fault.starts_with("pelvis: stamp"),
+            "{}",
+            s.counts.last_fault
+        );
+        let later = t0 + Duration::from_millis(80);
+        assert!(s.fault_active(later));
+        assert!(!s.fault_active(t0 + Duration::from_millis(24) + FAULT_WARN_FOR));
+        assert_eq!(s.counts.stale_events, 0);
+    }
+
+    #[test]
+    fn a_backwards_clock_step_is_followed_after_two_poses() {
+        // From instant 5 every stamp is 1 s earlier. Pelvis 5 and femur 5 are behind the
+        // other bodies; tibia 5 agrees with them and restarts its pairing (one clock
+        // step), pelvis and femur 6 follow; instant 6 pairs: 5 + 6 samples of 12.
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let stamps = |k| {
+            let st = S0 + 8 * MS * k - if k >= 5 { 1000 * MS } else { 0 };
+            [st; 3]
+        };
+        assert_eq!(run(&mut s, stamps, 0..12, t0), 11);
+        assert_eq!(s.counts.past_stamps, 2);
+        assert_eq!(s.counts.clock_steps, 1);
+        assert_eq!(s.counts.out_of_order, 0);
+        // Tibia 5 went unpaired (its partners were refused).
+        assert_eq!(s.counts.unpaired, 1);
+        assert_eq!(s.counts.stale_events, 0);
+    }
+
+    #[test]
+    fn zero_and_repeated_stamps_are_counted_and_do_not_block() {
+        // Instants 0..3 unstamped, then stamped; instant 6 is sent twice.
+        let m = LegConfig::builtin().measurer().unwrap();
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let at = |k: u64| t0 + Duration::from_millis(8 * k);
+        let mut measured = 0;
+        for k in 0..3 {
+            measured += instant(&mut s, &m, [0; 3], at(k));
+        }
+        for k in 3..10 {
+            measured += instant(&mut s, &m, on_time(k as i64), at(k));
+            if k == 6 {
+                measured += instant(&mut s, &m, on_time(6), at(k));
+            }
+        }
+        assert_eq!(measured, 7);
+        assert_eq!(s.counts.zero_stamps, 9);
+        assert_eq!(s.counts.duplicate_stamps, 3);
+        assert_eq!(s.counts.out_of_order, 0);
+    }
+
+    #[test]
+    fn a_pelvis_stream_far_ahead_is_refused_while_it_is() {
+        // Pelvis 1000 s ahead for instants 5..2005: every one refused as future; femur
+        // and tibia keep arriving and their queues stay at a tracking_timeout's worth
+        // (the pelvis is stale: nothing usable came). Back in step, instant 2005 pairs.
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        let stamps = |k| {
+            let mut st = on_time(k);
+            if (5..2005).contains(&k) {
+                st[0] += 1000 * 1000 * MS;
+            }
+            st
+        };
+        assert_eq!(run(&mut s, stamps, 0..1000, t0), 5);
+        assert!(s.sampler.pending() <= 2 * 8, "{}", s.sampler.pending());
+        assert!(s.stale_bodies(t0 + Duration::from_millis(8 * 999)) == [true, false, false]);
+        assert_eq!(run(&mut s, stamps, 1000..2011, t0), 6);
+        assert_eq!(s.counts.future_stamps, 2000);
+        assert_eq!(s.counts.queue_full, 0);
+        assert!(
+            s.counts.last_fault.contains("ahead of"),
+            "{}",
+            s.counts.last_fault
+        );
+    }
+
+    #[test]
+    fn a_malformed_message_is_counted_per_body_and_warns() {
+        let mut s = TrackingState::new(0.002, 0.05);
+        let t0 = Instant::now();
+        s.malformed(Body::Femur, "Eof", t0);
+        s.malformed(Body::Femur, "Eof", t0);
+        assert_eq!(s.counts.malformed, [0, 2, 0]);
+        assert!(s.fault_active(t0));
+        assert_eq!(s.take_faults().len(), 2);
+        assert!(s.take_faults().is_empty());
     }
 }

@@ -106,11 +106,24 @@ pub fn run(
     Replay { rows, counts }
 }
 
+fn refused(counts: &mut Counts, b: Body, why: &str) {
+    *counts
+        .invalid
+        .entry(format!("{}: {why}", b.name()))
+        .or_default() += 1;
+}
+
 fn tally(counts: &mut Counts, skipped: impl Iterator<Item = SkipReason>) {
     for s in skipped {
         match s {
             SkipReason::Unpaired(b) => counts.unpaired[b as usize] += 1,
             SkipReason::OutOfOrder(b) => counts.out_of_order[b as usize] += 1,
+            // Refused before pairing: counted with the refused samples, by reason.
+            SkipReason::Duplicate(b) => refused(counts, b, "duplicate stamp"),
+            SkipReason::ZeroStamp(b) => refused(counts, b, "zero stamp"),
+            SkipReason::FrameIdTooLong(b) => refused(counts, b, "frame_id too long"),
+            SkipReason::QueueFull(b) => counts.unpaired[b as usize] += 1,
+            SkipReason::ClockStep(_) => {}
         }
     }
 }
