@@ -77,6 +77,7 @@ leg_dh:
     max_foot_angular_speed: 2.0   # Largest foot angular speed, over arrival time on the node's monotonic clock (rad/s, [0.001, 10.0])
     tracking_timeout: 0.05   # A body whose last pose arrived longer ago than this is stale (s, [0.001, 10.0])
     diagnostics_period: 1.0   # Period of /diagnostics (s, [0.01, 60.0])
+    target_liveliness_lease: 1.5   # Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. RustDDS asserts liveliness once a second, so a lease under 1.2 s would report a live node lost (s, [1.2, 60.0])
     topics:
       desired_joint_angles: "leg/desired_joint_angles"   # Commands (leg_msgs/msg/LegJointAngles)
       desired_joint_states: "leg/desired_joint_states"   # Commands by canonical joint name (sensor_msgs/msg/JointState)

@@ -7,7 +7,7 @@ use std::pin::pin;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability, WhenFull};
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
     rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Server,
@@ -359,13 +359,23 @@ async fn run_async(
     let measure_qos = qos(true, false, TRACKING_DEPTH, WhenFull::Fail);
     let output_qos = qos(true, false, OUTPUT_DEPTH, WhenFull::Fail);
     let latched_qos = qos(true, true, 1, WhenFull::DEFAULT);
+    // A controller that requests this lease is told the node is gone (a liveliness-changed
+    // event) within it, instead of only seeing targets stop. RustDDS asserts AUTOMATIC
+    // liveliness from its discovery loop once a second, whatever the lease, so the schema
+    // keeps the lease above that period.
+    let target_qos = command_qos
+        .clone()
+        .liveliness(Liveliness::Automatic)
+        .liveliness_lease(Some(Duration::from_secs_f64(
+            core.settings().node.target_liveliness_lease,
+        )));
 
     let angles_topic = topic!(LegJointAngles, &n.angles, command_qos);
     let states_topic = topic!(JointState, &n.states, command_qos);
     let pelvis_topic = topic!(PoseStamped, &n.pelvis, tracking_qos);
     let femur_topic = topic!(PoseStamped, &n.femur, tracking_qos);
     let tibia_topic = topic!(PoseStamped, &n.tibia, tracking_qos);
-    let target_topic = topic!(PoseStamped, &n.foot_target, command_qos);
+    let target_topic = topic!(PoseStamped, &n.foot_target, target_qos);
     let error_topic = topic!(ModelError, &n.model_error, measure_qos);
     let joints_topic = topic!(JointState, &n.joint_states, measure_qos);
     let urdf_topic = topic!(StringMsg, &n.robot_description, latched_qos);
@@ -391,7 +401,7 @@ async fn run_async(
         .map_err(ros("subscription"))?;
     let out = Outputs {
         foot_target: node
-            .create_publisher(&target_topic, Some(command_qos.clone()))
+            .create_publisher(&target_topic, Some(target_qos))
             .map_err(ros("publisher"))?,
         model_error: node
             .create_publisher(&error_topic, Some(measure_qos.clone()))

@@ -530,6 +530,7 @@ fn rows() -> Vec<Row> {
         row("max_foot_angular_speed", d(0.001, 10.0), "rad/s", Value::Double(2.0), "Largest foot angular speed, over arrival time on the node's monotonic clock", Node, false, double!(node.limits.max_foot_angular_speed)),
         row("tracking_timeout", d(0.001, 10.0), "s", Value::Double(0.050), "A body whose last pose arrived longer ago than this is stale", Node, false, double!(node.tracking_timeout)),
         row("diagnostics_period", d(0.01, 60.0), "s", Value::Double(1.0), "Period of /diagnostics", Node, false, double!(node.diagnostics_period)),
+        row("target_liveliness_lease", d(1.2, 60.0), "s", Value::Double(1.5), "Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. RustDDS asserts liveliness once a second, so a lease under 1.2 s would report a live node lost", Node, true, double!(node.target_liveliness_lease)),
         topic("topics.desired_joint_angles", "leg/desired_joint_angles", "Commands (leg_msgs/msg/LegJointAngles)"),
         topic("topics.desired_joint_states", "leg/desired_joint_states", "Commands by canonical joint name (sensor_msgs/msg/JointState)"),
         topic("topics.foot_target", "leg/foot_target", "Foot targets (geometry_msgs/msg/PoseStamped)"),

@@ -82,6 +82,8 @@ pub struct NodeParams {
     pub learn: bool,
     /// s between periodic /diagnostics messages.
     pub diagnostics_period: f64,
+    /// s: the liveliness lease the foot-target writer offers.
+    pub target_liveliness_lease: f64,
 }
 
 /// Everything the node runs with, validated together.
