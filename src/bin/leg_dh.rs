@@ -202,7 +202,9 @@ fn main() -> std::process::ExitCode {
         Err(e) if stdout_closed(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // A closed stderr cannot be reported anywhere, and must not panic.
-            let _ = writeln!(std::io::stderr(), "Error: {e:?}");
+            // One line: the error and its causes joined by ": ", so a log or a test
+            // harness sees what is wrong without a multi-line report.
+            let _ = writeln!(std::io::stderr(), "Error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }

@@ -44,11 +44,8 @@ pub enum NodeError {
     Params(#[from] ParamError),
     #[error("topics collide: {0}")]
     Collision(String),
-    #[error("cannot read parameter file {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    ParamsFile(#[from] crate::config::ConfigError),
     #[error("ROS_DOMAIN_ID '{0}' is not a domain id (0..=232)")]
     DomainId(String),
     #[error("ROS 2: {0}")]
@@ -171,12 +168,8 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
     let id = ros_args.node_id()?;
     let mut texts = Vec::new();
     for path in &ros_args.params_files {
-        texts.push(
-            std::fs::read_to_string(path).map_err(|source| NodeError::Io {
-                path: path.display().to_string(),
-                source,
-            })?,
-        );
+        // Size- and depth-bounded like every other params file the program reads.
+        texts.push(crate::config::read_params_file(path)?);
     }
     let (params, settings) = params::load(&texts, &ros_args.params, &id)?;
     let names = Names::new(&ros_args, &id, &settings)?;

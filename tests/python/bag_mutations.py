@@ -205,10 +205,9 @@ def campaign(binary, n, seed, work, keep=None):
                     problem = f"peak RSS {rss} KiB"
                 elif code == 1 and len(error_lines) != 1:
                     problem = f"{len(error_lines)} error lines"
-                if code == 1 and lines:
-                    # The reader's own message: the first cause under anyhow's context line.
-                    causes = [l.strip() for l in lines[lines.index("Caused by:") + 1:]] if "Caused by:" in lines else []
-                    first = re.sub(r"^0: ", "", causes[0]) if causes else lines[-1]
+                if code == 1 and error_lines:
+                    # One line: the command's context and the reader's causes, joined by ": ".
+                    first = error_lines[0][len("Error:"):].strip()
                     r["errors"][normalise(first, [str(bag), str(mcap_path), str(case)])] += 1
                 if problem:
                     r["failures"].append({"kind": kind, "what": what, "problem": problem,
