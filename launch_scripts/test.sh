@@ -17,6 +17,8 @@ echo "== cargo test --release"
 cargo test --release --all-targets
 echo "== cargo test (debug, overflow checks on): the parameter schema's proptest"
 cargo test --test param_schema
+echo "== fuzz smoke: every fuzz target over its committed corpus (cargo-fuzz, nightly)"
+./launch_scripts/fuzz.sh --smoke
 echo "== python oracle tests (Pinocchio, check_urdf, bag interop)"
 LEG_DH_BIN="$root/target/release/leg_dh" .venv/bin/python -m pytest -q tests/python
 echo "== ROS 2 (rclpy from PyPI) and leg_msgs into .venv"
