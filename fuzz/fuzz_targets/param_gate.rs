@@ -51,20 +51,15 @@ enum Op {
     List(Vec<String>, u64),
 }
 
-const JOINTS: [&str; 12] = [
-    "body_align",
-    "hip_flexion",
-    "hip_adduction",
-    "hip_rotation",
-    "knee_flexion",
-    "knee_sliding",
-    "knee_varus",
-    "knee_medial",
-    "knee_gap",
-    "knee_rotation",
-    "ankle",
-    "",
-];
+/// A joint name for a procedure's joint list: a canonical one, or one of two that are not.
+fn joint(i: u8) -> String {
+    let names = leg_dh::model::JOINT_NAMES;
+    match i as usize % (names.len() + 2) {
+        k if k < names.len() => names[k].to_owned(),
+        k if k == names.len() => "ankle".to_owned(),
+        _ => String::new(),
+    }
+}
 
 fn name(gate: &ParamGate, n: &Name) -> String {
     let known = |i: u8| {
@@ -107,11 +102,7 @@ fn value(gate: &ParamGate, v: &Val) -> ParameterValue {
         Val::Integers(i) => ParameterValue::IntegerArray(i.clone()),
         Val::Doubles(x) => ParameterValue::DoubleArray(x.clone()),
         Val::Strings(s) => ParameterValue::StringArray(s.clone()),
-        Val::Joints(j) => ParameterValue::StringArray(
-            j.iter()
-                .map(|i| JOINTS[*i as usize % JOINTS.len()].to_owned())
-                .collect(),
-        ),
+        Val::Joints(j) => ParameterValue::StringArray(j.iter().map(|i| joint(*i)).collect()),
     }
 }
 
