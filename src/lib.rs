@@ -1,5 +1,5 @@
 //! leg_dh: the 9-DOF (10-link) Denavit–Hartenberg model of the human leg of
-//! Strydom et al. (IEEE Access 2020), as specified in `SPEC.md`, for a ROS 2 stack.
+//! Strydom et al. (IEEE Access 2020), as stated in `docs/model.md`, for a ROS 2 stack.
 //!
 //! [`model`] is pure math; [`config`] reads the ROS 2 parameter file; [`urdf`] derives a
 //! URDF from the same DH table so other tools see exactly the chain the model computes.

@@ -465,7 +465,7 @@ fn default_sessions_are_bit_for_bit_the_reference() {
         }
         assert_eq!((h, hc), (samples, config), "seed {seed}");
     }
-    // One sample in the clear (seed 1, sample 100: 3.4° of flexion, SPEC's sliding).
+    // One sample in the clear (seed 1, sample 100: 3.4° of flexion, the default sliding curve).
     let q = Session::new(short(1, 2.0))
         .unwrap()
         .samples()

@@ -12,7 +12,7 @@ use crate::sim::{config_path, simulate, Preset, SimError, SimOptions};
 /// `--patient`: which true patient the session tracks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PatientArg {
-    /// The patient the defaults describe (SPEC's sliding, no medial/gap offsets, a CT
+    /// The patient the defaults describe (the default sliding curve, no medial/gap offsets, a CT
     /// hip centre 0.2–0.3 mm off).
     Default,
     /// Femur 478 mm, tibia 391 mm, sliding up to 27 mm by 105° of flexion, medial up to

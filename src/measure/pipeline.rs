@@ -2,7 +2,7 @@
 //!
 //! The computation runs in W (hip centre, x lateral, y anterior, z superior). A left leg
 //! is mirrored into a right one (x → −x), measured with the right-leg formulas and the
-//! results mirrored back (SPEC, "Units and frames"). Reported points and error vectors
+//! results mirrored back (docs/model.md §1, §6). Reported points and error vectors
 //! are in the tracking frame, as the node's `ModelError` message carries them.
 
 use nalgebra::{Matrix3, Vector3};

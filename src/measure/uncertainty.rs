@@ -1,15 +1,15 @@
-//! The paper's bound on the model foot error (SPEC "Uncertainty", eqs 5–12).
+//! The paper's bound on the model foot error (docs/model.md §8, eqs 5–12).
 //!
 //! `R_e = Rx(φ/√3)·Ry(φ/√3)·Rz(φ/√3)`, `k_fo = (R_e − I)·v_f`, `τ1 = ‖k_fo‖ + ‖k_c‖`,
 //! `τ2 = ‖k_s + k_xz + k_c‖ + ‖(R_e − I)·v_t‖`, `e_max = τ1 + τ2 − k_ts,max`.
-//! We compute the collinear case the SPEC's defaults assume: k_s (= k_ts,max), k_xz and
+//! We compute the collinear case the defaults assume: k_s (= k_ts,max), k_xz and
 //! k_c along one line, so ‖k_t‖ is the sum of their lengths and subtracting the scalar
 //! k_ts,max is exact. v_f and v_t are the femur and tibia along the straight leg
 //! (0, 0, −L): the bound is one number per patient, as the paper reports it.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-/// Inputs of the paper's uncertainty bound (SPEC eqs 5–12), SI units.
+/// Inputs of the paper's uncertainty bound (docs/model.md §8), SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncertaintyInputs {
     pub phi: f64,

@@ -1,4 +1,4 @@
-//! Knee sliding as a function of flexion (SPEC, "Knee sliding coupled to flexion").
+//! Knee sliding as a function of flexion (docs/model.md §9).
 //!
 //! A monotone piecewise-cubic Hermite interpolant (Fritsch–Carlson slopes, the PCHIP of
 //! MATLAB and SciPy): it passes through the knots, never overshoots them (a sliding curve

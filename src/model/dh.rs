@@ -1,4 +1,4 @@
-//! Standard Denavit–Hartenberg links, `A_i = Rz(θ)·Tz(d)·Tx(a)·Rx(α)` (SPEC, "Standard DH").
+//! Standard Denavit–Hartenberg links, `A_i = Rz(θ)·Tz(d)·Tx(a)·Rx(α)` (docs/model.md §2).
 //!
 //! Frames are `IsometryMatrix3` (rotation matrix + translation) rather than quaternion
 //! isometries: chaining ten DH links is then plain 3×3 arithmetic with no normalisation,

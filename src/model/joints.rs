@@ -47,7 +47,7 @@ pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
     "knee_rotation",
 ];
 
-/// The straight-leg DH vector q0 (SPEC; the paper's printed 8th entry is θ8, not q8).
+/// The straight-leg DH vector q0 (docs/model.md §3.1; the paper's printed 8th entry is θ8, not q8).
 pub const STRAIGHT_LEG_DH: [f64; JOINT_COUNT] = [
     0.0, FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, 0.0, 0.0, 0.0, 0.0, -FRAC_PI_2,
 ];

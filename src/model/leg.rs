@@ -1,4 +1,4 @@
-//! The leg as the SPEC's 10-link DH chain: one immutable [`Leg`] per patient, and
+//! The leg as the 10-link DH chain of docs/model.md §3: one immutable [`Leg`] per patient, and
 //! forward kinematics into a reusable [`LegFrames`] so a 1 kHz caller allocates nothing.
 
 use std::f64::consts::FRAC_PI_2;
@@ -26,7 +26,7 @@ impl Side {
     }
 }
 
-/// Frame indices of the points of interest (SPEC, "Points of interest").
+/// Frame indices of the points of interest (docs/model.md §5).
 pub const KNEE_FRAME: usize = 4;
 pub const TIBIA_TOP_FRAME: usize = 9;
 pub const FOOT_FRAME: usize = 10;
@@ -108,7 +108,7 @@ pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
 }
 
 impl Leg {
-    /// Builds the DH table of the SPEC for the given CT lengths (L4 femur, L10 tibia).
+    /// Builds the DH table (docs/model.md §3.1) for the given CT lengths (L4 femur, L10 tibia).
     pub fn new(side: Side, femur_length: f64, tibia_length: f64) -> Result<Self, LegError> {
         for (name, value) in [
             ("femur_length", femur_length),
@@ -283,7 +283,7 @@ mod tests {
         }
     }
 
-    /// SPEC closed forms, right leg, knee translations zero.
+    /// The closed forms of docs/model.md §5, right leg, knee translations zero.
     fn closed_form(q: &[f64; JOINT_COUNT]) -> (Vector3<f64>, Vector3<f64>) {
         let theta = q[1] - FRAC_PI_2;
         let psi = q[2] - FRAC_PI_2;

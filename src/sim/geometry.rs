@@ -1,4 +1,4 @@
-//! The ground-truth leg, built from elementary rotations (SPEC "Units and frames", the
+//! The ground-truth leg, built from elementary rotations (docs/model.md §1, the
 //! simulator's brief), deliberately without the DH model so a simulated
 //! session checks the model instead of echoing it. Trigonometry goes through `libm` so
 //! seeded sessions are bit-identical across platforms.

@@ -100,7 +100,7 @@ pub struct Patient {
     pub hip_center_error: Option<Vector3<f64>>,
 }
 
-/// Unseen patient: a taller leg whose knee slides up to 27 mm (not SPEC's 21 mm).
+/// Unseen patient: a taller leg whose knee slides up to 27 mm (not the default curve's 21 mm).
 pub const UNSEEN_FEMUR_LENGTH: f64 = 0.478;
 pub const UNSEEN_TIBIA_LENGTH: f64 = 0.391;
 
@@ -206,7 +206,7 @@ impl Patient {
 fn describe_curve(c: &FlexionCurve) -> String {
     match *c {
         FlexionCurve::Zero => "0".into(),
-        FlexionCurve::SpecSliding => "SPEC quadratic (14.5 mm at 86.6°, 21 mm at 120°)".into(),
+        FlexionCurve::DefaultSliding => "default quadratic (14.5 mm at 86.6°, 21 mm at 120°)".into(),
         FlexionCurve::Ramp {
             base,
             rise,

@@ -21,7 +21,7 @@ pub const KNEE_FLEXION_MAX: f64 = 120.0 * DEG;
 pub const LOCKED_BELOW: f64 = 10.0 * DEG;
 const OPENING: f64 = 15.0 * DEG;
 
-/// Sliding knots of the true curve (rad, m): SPEC's 14.5 mm at 86.6° and 21 mm at 120°.
+/// Sliding knots of the true curve (rad, m): the default curve's 14.5 mm at 86.6° and 21 mm at 120°.
 const SLIDE_AT: [(f64, f64); 2] = [(86.6 * DEG, 0.0145), (120.0 * DEG, 0.021)];
 
 /// The true anterior tibial translation (m) at knee flexion `f` (rad): the quadratic
@@ -43,8 +43,8 @@ pub fn true_sliding(f: f64) -> f64 {
 pub enum FlexionCurve {
     /// 0 at every flexion.
     Zero,
-    /// [`true_sliding`]: the quadratic through SPEC's 14.5 mm at 86.6° and 21 mm at 120°.
-    SpecSliding,
+    /// [`true_sliding`]: the quadratic through the default curve's 14.5 mm at 86.6° and 21 mm at 120°.
+    DefaultSliding,
     /// A raised-cosine ramp, `base + rise·(1 − cos(π·x))/2` with
     /// `x = clamp((f − from)/(to − from), 0, 1)`: `base` up to `from`, `base + rise`
     /// from `to` on, and between them a rise with zero slope at both ends. Not a
@@ -61,7 +61,7 @@ impl FlexionCurve {
     pub fn at(&self, f: f64) -> f64 {
         match *self {
             Self::Zero => 0.0,
-            Self::SpecSliding => true_sliding(f),
+            Self::DefaultSliding => true_sliding(f),
             Self::Ramp {
                 base,
                 rise,
@@ -112,7 +112,7 @@ pub struct Knee {
 impl Default for Knee {
     fn default() -> Self {
         Self {
-            sliding: FlexionCurve::SpecSliding,
+            sliding: FlexionCurve::DefaultSliding,
             medial: FlexionCurve::Zero,
             gap: FlexionCurve::Zero,
             medial_drift: 0.0005,
@@ -277,7 +277,7 @@ mod tests {
             assert!((r.at(f) - want).abs() < 1e-15, "at {f}: {}", r.at(f));
         }
         assert_eq!(FlexionCurve::Zero.at(1.0), 0.0);
-        assert_eq!(FlexionCurve::SpecSliding.at(1.0), true_sliding(1.0));
+        assert_eq!(FlexionCurve::DefaultSliding.at(1.0), true_sliding(1.0));
         let flat = FlexionCurve::Ramp {
             base: 0.0,
             rise: 1.0,

@@ -2,7 +2,7 @@
 """The baseline a user would otherwise write: an rclpy node doing the leg's DH FK in numpy.
 
 Subscribes leg_msgs/msg/LegJointAngles, computes the foot pose with the same DH chain as
-leg_dh (SPEC.md's table, q = q0 + S * anat, T_pelvis_W = Rz(-pi/2)) and publishes a
+leg_dh (docs/model.md's table, q = q0 + S * anat, T_pelvis_W = Rz(-pi/2)) and publishes a
 geometry_msgs/msg/PoseStamped in frame `pelvis`, stamped with the command's stamp. Same QoS as
 the node (reliable, volatile, keep-last DEPTH). It rejects non-finite commands and nothing
 else (no limits, no procedures, no step limit): a baseline, not a safe node.

@@ -2,7 +2,7 @@
 
 Pinocchio never sees the DH table: it reads the URDF, so agreement to 1e-12 m checks
 the FK code, the URDF generator and the anatomical<->DH mapping against each other.
-The anatomical->DH mapping used for `--dh` below is restated from SPEC.md by hand.
+The anatomical->DH mapping used for `--dh` below is restated from docs/model.md §4 by hand.
 """
 
 import math
@@ -90,7 +90,7 @@ def test_fk_matches_pinocchio_over_random_configurations(leg_dh_bin, tmp_path, s
     ours = run_fk(leg_dh_bin, lines, "--config", str(cfg))
     assert len(ours) == SAMPLES
     compare(ours, pinocchio_frames(urdf, anat))
-    # The same poses as raw DH variables, mapped with SPEC's q = q0 + S * anat.
+    # The same poses as raw DH variables, mapped with docs/model.md §4's q = q0 + S * anat.
     dh_lines = [" ".join(repr(float(v)) for v in Q0 + S * row) for row in anat]
     compare(run_fk(leg_dh_bin, dh_lines, "--config", str(cfg), "--dh"), pinocchio_frames(urdf, anat))
 
