@@ -125,7 +125,9 @@ for t in "${targets[@]}"; do
   rss=$(sed -n 's/^stat::peak_rss_mb: *//p' "$log" | tail -1)
   if [[ -z "$execs" && "$status" =~ ^#([0-9]+): ]]; then
     execs=${BASH_REMATCH[1]}
-    rate=$(grep -oE 'exec/s: [0-9]+' <<<"$status" | grep -oE '[0-9]+' || true)
+    # Fork mode's exec/s is the last job's; the run's own is executions over its time.
+    secs=$(grep -oE 'time: [0-9]+s' <<<"$status" | grep -oE '[0-9]+' || true)
+    [[ -n "$secs" && "$secs" != 0 ]] && rate=$((execs / secs))
   fi
   cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' <<<"$status" | tail -1 || true)
   corp=$(grep -oE 'corp: [0-9]+(/[0-9]+[a-zA-Z]*)?' <<<"$status" | tail -1 || true)
