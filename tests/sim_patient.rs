@@ -75,7 +75,10 @@ fn curves_hit_hand_derived_values() {
     }
     // (1 − cos 60°)/2 = 1/4 a third of the way up.
     assert!((k.sliding.at(deg(35.0)) - 0.027 / 4.0).abs() < 1e-12);
-    assert_eq!(Patient::default().knee.sliding, FlexionCurve::DefaultSliding);
+    assert_eq!(
+        Patient::default().knee.sliding,
+        FlexionCurve::DefaultSliding
+    );
 }
 
 #[test]

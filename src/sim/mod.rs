@@ -206,7 +206,9 @@ impl Patient {
 fn describe_curve(c: &FlexionCurve) -> String {
     match *c {
         FlexionCurve::Zero => "0".into(),
-        FlexionCurve::DefaultSliding => "default quadratic (14.5 mm at 86.6°, 21 mm at 120°)".into(),
+        FlexionCurve::DefaultSliding => {
+            "default quadratic (14.5 mm at 86.6°, 21 mm at 120°)".into()
+        }
         FlexionCurve::Ramp {
             base,
             rise,
