@@ -7,6 +7,9 @@ use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+#[path = "common/session.rs"]
+mod session;
+
 use leg_dh::bag::{read_topic, BagWriter, PoseStamped};
 use leg_dh::sim::{simulate, SimOptions};
 
@@ -50,20 +53,6 @@ fn is_fifo(path: &Path) -> bool {
     std::fs::symlink_metadata(path)
         .map(|m| m.file_type().is_fifo())
         .unwrap_or(false)
-}
-
-/// A 1 s simulated session (bag and its parameter file) in `dir`.
-fn session(dir: &Path) -> (PathBuf, PathBuf) {
-    let bag = dir.join("s.mcap");
-    simulate(
-        SimOptions {
-            duration: 1.0,
-            ..SimOptions::default()
-        },
-        &bag,
-    )
-    .unwrap();
-    (bag, dir.join("s.yaml"))
 }
 
 #[test]
@@ -192,7 +181,7 @@ fn replay_that_fails_after_its_rows_leaves_no_output() {
     // Tracking topics the replay measures, then a ground-truth topic of the wrong type:
     // the failure comes after the rows (and, before, after errors.csv was written).
     let d = tmp("replay_truth");
-    let (good, config) = session(&d);
+    let (good, config) = session::simulated(&d);
     let bag = d.join("bad_truth.mcap");
     let mut w = BagWriter::create(&bag).unwrap();
     for topic in ["/tracking/pelvis", "/tracking/femur", "/tracking/tibia"] {
@@ -244,7 +233,7 @@ fn replay_that_fails_after_its_rows_leaves_no_output() {
 #[test]
 fn replay_refuses_an_output_it_cannot_write_before_writing_any() {
     let d = tmp("replay_dir");
-    let (bag, config) = session(&d);
+    let (bag, config) = session::simulated(&d);
     let out = d.join("out");
     std::fs::create_dir_all(out.join("figure7_workspace.svg")).unwrap();
     mkfifo(&out.join("summary.json"));
@@ -302,7 +291,7 @@ fn replay_refuses_an_output_it_cannot_write_before_writing_any() {
 #[test]
 fn calibrate_refuses_a_device_output_and_leaves_it() {
     let d = tmp("calibrate_dev");
-    let (bag, config) = session(&d);
+    let (bag, config) = session::simulated(&d);
     let link = d.join("patient.yaml");
     std::os::unix::fs::symlink("/dev/full", &link).unwrap();
     let o = leg_dh(&[

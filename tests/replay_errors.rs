@@ -1,22 +1,15 @@
 //! A bag the replay cannot use is refused with an error that names the topic.
 
 use leg_dh::config::LegConfig;
-use leg_dh::sim::{simulate, SimOptions};
+
+#[path = "common/session.rs"]
+mod simulated;
 
 fn session(tag: &str) -> (std::path::PathBuf, LegConfig) {
     let dir = std::env::temp_dir().join(format!("leg_dh_replay_err_{tag}_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let bag = dir.join("s.mcap");
-    simulate(
-        SimOptions {
-            duration: 1.0,
-            ..SimOptions::default()
-        },
-        &bag,
-    )
-    .unwrap();
-    let config = LegConfig::from_file(&dir.join("s.yaml")).unwrap();
-    (bag, config)
+    let (bag, yaml) = simulated::simulated(&dir);
+    (bag, LegConfig::from_file(&yaml).unwrap())
 }
 
 fn replay_error(bag: &std::path::Path, config: &LegConfig) -> String {
