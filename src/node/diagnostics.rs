@@ -2,6 +2,8 @@
 //! one for tracking, with the same keys in both (`accepted`, `rejected`, `stale`,
 //! `last_rejection`, `not_sent`) so a monitor can read either the same way.
 
+use std::time::{Duration, Instant};
+
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::tracking::TrackingCounts;
 
@@ -22,8 +24,12 @@ pub const CALIBRATION: &str = "calibration";
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SendStats {
     pub not_sent: u64,
+    /// Writers replaced because a run lasted too long (see [`SendStats::reset_due`]).
+    pub resets: u64,
     /// Samples refused since the last one that went out.
     run: u64,
+    /// When the current run began, or the writer was last replaced during it.
+    since: Option<Instant>,
 }
 
 impl SendStats {
@@ -36,14 +42,34 @@ impl SendStats {
     pub fn sent(&mut self) -> Option<u64> {
         let ended = self.failing().then_some(self.run);
         self.run = 0;
+        self.since = None;
         ended
     }
 
-    /// A sample was refused. `true`: it starts a run.
-    pub fn not_sent(&mut self) -> bool {
+    /// A sample was refused at `now`. `true`: it starts a run.
+    pub fn not_sent(&mut self, now: Instant) -> bool {
         self.not_sent += 1;
         self.run += 1;
+        if self.run == 1 {
+            self.since = Some(now);
+        }
         self.run == 1
+    }
+
+    /// The current run has lasted `after` or longer at `now`: the writer is to be
+    /// replaced. A reliable writer's window stays full as long as one matched subscriber
+    /// acknowledges nothing, and a stream whose repairs the subscriber never accepts stays
+    /// stuck for good; a new writer starts with an empty window. The reset is counted, and
+    /// the replacement gets its own `after` before the next.
+    pub fn reset_due(&mut self, now: Instant, after: Duration) -> bool {
+        match self.since {
+            Some(t) if now.saturating_duration_since(t) >= after => {
+                self.resets += 1;
+                self.since = Some(now);
+                true
+            }
+            _ => false,
+        }
     }
 }
 
@@ -138,6 +164,7 @@ pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> Di
             kv("stale", tracking_stale),
             kv("last_rejection", &s.last_rejection),
             kv("not_sent", s.targets.not_sent),
+            kv("writer_resets", s.targets.resets),
             kv("malformed_desired_joint_angles", s.malformed[0]),
             kv("malformed_desired_joint_states", s.malformed[1]),
             kv("last_malformed", &s.last_malformed),
@@ -328,20 +355,44 @@ mod tests {
     fn a_run_of_unsent_samples_is_reported_once_and_counted() {
         let mut s = SendStats::default();
         assert_eq!(s.sent(), None);
-        assert!(s.not_sent());
-        assert!(!s.not_sent());
-        assert!(!s.not_sent());
+        assert!(s.not_sent(Instant::now()));
+        assert!(!s.not_sent(Instant::now()));
+        assert!(!s.not_sent(Instant::now()));
         assert_eq!(s.sent(), Some(3));
         assert_eq!(s.sent(), None);
-        assert!(s.not_sent());
+        assert!(s.not_sent(Instant::now()));
         assert_eq!(s.not_sent, 4);
+    }
+
+    #[test]
+    fn a_writer_is_reset_only_after_a_run_has_lasted_long_enough() {
+        let after = Duration::from_secs(5);
+        let t0 = Instant::now();
+        let at = |s: f64| t0 + Duration::from_secs_f64(s);
+        let mut s = SendStats::default();
+        assert!(!s.reset_due(at(100.0), after), "no run, no reset");
+        s.not_sent(at(0.0));
+        s.not_sent(at(4.9));
+        assert!(!s.reset_due(at(4.9), after));
+        assert!(s.reset_due(at(5.0), after));
+        assert_eq!(s.resets, 1);
+        // The replacement gets its own 5 s, counted from the reset.
+        s.not_sent(at(9.9));
+        assert!(!s.reset_due(at(9.9), after));
+        assert!(s.reset_due(at(10.0), after));
+        // A sample that goes out ends the run: nothing is due however long after.
+        s.sent();
+        assert!(!s.reset_due(at(1000.0), after));
+        s.not_sent(at(1000.0));
+        assert!(!s.reset_due(at(1004.0), after));
+        assert_eq!((s.resets, s.not_sent), (2, 4));
     }
 
     #[test]
     fn unsent_outputs_warn_until_one_is_sent() {
         let mut c = CommandStats::default();
         c.accept();
-        c.targets.not_sent();
+        c.targets.not_sent(Instant::now());
         let st = commands_status("leg_dh", &c, false);
         assert_eq!(st.level, WARN);
         assert!(st.message.contains("not sent"), "{}", st.message);
@@ -357,9 +408,9 @@ mod tests {
         assert_eq!((st.level, value(&st, "not_sent")), (OK, "1"));
 
         let mut o = TrackingOutputs::default();
-        o.model_error.not_sent();
-        o.joint_states.not_sent();
-        o.joint_states.not_sent();
+        o.model_error.not_sent(Instant::now());
+        o.joint_states.not_sent(Instant::now());
+        o.joint_states.not_sent(Instant::now());
         let st = tracking_status(
             "leg_dh",
             &TrackingCounts::default(),

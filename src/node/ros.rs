@@ -7,6 +7,7 @@ use std::pin::pin;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
+use ros2_client::dds::rustdds::Topic;
 use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability, WhenFull};
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
@@ -184,6 +185,13 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
 
 struct Outputs {
     foot_target: Publisher<PoseStamped>,
+    /// What a replacement foot-target writer is made from.
+    target_topic: Topic,
+    target_qos: QosProfile,
+    /// The foot-target writer was just replaced: targets wait until a subscriber has
+    /// matched it, since a sample written before that reaches nobody yet would become the
+    /// step limit's reference.
+    target_writer_new: bool,
     model_error: Publisher<ModelError>,
     joint_states: Publisher<JointState>,
     robot_description: Publisher<StringMsg>,
@@ -235,6 +243,7 @@ fn send<M: Serialize>(p: &Publisher<M>, m: M) -> Result<(), String> {
 /// each, however long the run; the start on /rosout too). `true`: the output's state
 /// changed. `/diagnostics` itself logs to the node's log only (`node` None).
 fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(), String>) -> bool {
+    let now = Instant::now();
     match r {
         Ok(()) => match stats.sent() {
             Some(n) => {
@@ -244,7 +253,7 @@ fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(),
             None => false,
         },
         Err(why) => {
-            let first = stats.not_sent();
+            let first = stats.not_sent(now);
             if first {
                 tracing::warn!(
                     "{topic} not sent: {why} (counted on /diagnostics until it recovers)"
@@ -261,6 +270,26 @@ fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(),
             }
             first
         }
+    }
+}
+
+/// A new foot-target writer in place of one whose send window stayed full for `after`.
+/// The old one is deleted (its subscribers see it go, and the new one match); whatever it
+/// still held unacknowledged is given up, as a keep-last writer would.
+fn replace_target_writer(node: &mut Node, out: &mut Outputs, resets: u64, after: Duration) {
+    match node.create_publisher(&out.target_topic, Some(out.target_qos.clone())) {
+        Ok(p) => {
+            out.foot_target = p;
+            out.target_writer_new = true;
+            let why = format!(
+                "foot_target: send window full for {:.1} s (a subscriber acknowledges nothing); \
+                 replaced the writer ({resets} so far)",
+                after.as_secs_f64()
+            );
+            tracing::warn!("{why}");
+            rosout!(*node, ros2_client::ros2::LogLevel::Warn, "{}", why);
+        }
+        Err(e) => tracing::error!("foot_target: the writer could not be replaced: {e:?}"),
     }
 }
 
@@ -518,10 +547,13 @@ async fn run_async(
     let tibia_sub = node
         .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
         .map_err(ros("subscription"))?;
-    let out = Outputs {
+    let mut out = Outputs {
         foot_target: node
-            .create_publisher(&target_topic, Some(target_qos))
+            .create_publisher(&target_topic, Some(target_qos.clone()))
             .map_err(ros("publisher"))?,
+        target_topic,
+        target_qos,
+        target_writer_new: false,
         model_error: node
             .create_publisher(&error_topic, Some(measure_qos.clone()))
             .map_err(ros("publisher"))?,
@@ -614,13 +646,26 @@ async fn run_async(
             diag: Throttle::new(period(core.settings())),
         };
 
-        let on_target = |node: &Node, out: &Outputs, core: &mut Core, target: PoseStamped| {
-            let r = send(&out.foot_target, target);
-            core.target_sent(r.is_ok());
-            if logged(Some(node), &mut core.commands.targets, "foot_target", r) {
-                out.diagnostics(core.diagnostics(Instant::now()));
-            }
-        };
+        let on_target =
+            |node: &mut Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
+                let r =
+                    if out.target_writer_new && out.foot_target.get_subscription_count(node) == 0 {
+                        Err("no subscriber has matched the new writer yet".to_owned())
+                    } else {
+                        out.target_writer_new = false;
+                        send(&out.foot_target, target)
+                    };
+                core.target_sent(r.is_ok());
+                let mut changed = logged(Some(node), &mut core.commands.targets, "foot_target", r);
+                let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
+                if core.commands.targets.reset_due(Instant::now(), after) {
+                    replace_target_writer(node, out, core.commands.targets.resets, after);
+                    changed = true;
+                }
+                if changed {
+                    out.diagnostics(core.diagnostics(Instant::now()));
+                }
+            };
         let on_pose =
             |node: &Node, core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
                 let mut changed = false;
@@ -690,14 +735,14 @@ async fn run_async(
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
-                        Ok(target) => on_target(&node, &out, &mut core, target),
+                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_angles", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(0), &n.angles, &e),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
-                        Ok(target) => on_target(&node, &out, &mut core, target),
+                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_states", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(1), &n.states, &e),

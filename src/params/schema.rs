@@ -531,6 +531,7 @@ fn rows() -> Vec<Row> {
         row("tracking_timeout", d(0.001, 10.0), "s", Value::Double(0.050), "A body whose last pose arrived longer ago than this is stale", Node, false, double!(node.tracking_timeout)),
         row("diagnostics_period", d(0.01, 60.0), "s", Value::Double(1.0), "Period of /diagnostics", Node, false, double!(node.diagnostics_period)),
         row("target_liveliness_lease", d(1.2, 60.0), "s", Value::Double(1.5), "Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. RustDDS asserts liveliness once a second, so a lease under 1.2 s would report a live node lost", Node, true, double!(node.target_liveliness_lease)),
+        row("target_writer_reset_after", d(1.0, 600.0), "s", Value::Double(5.0), "A foot-target writer whose send window has stayed full this long (a subscriber acknowledging nothing, or a reliable stream that cannot repair itself) is replaced by a new one, so the other subscribers get targets again", Node, false, double!(node.target_writer_reset_after)),
         topic("topics.desired_joint_angles", "leg/desired_joint_angles", "Commands (leg_msgs/msg/LegJointAngles)"),
         topic("topics.desired_joint_states", "leg/desired_joint_states", "Commands by canonical joint name (sensor_msgs/msg/JointState)"),
         topic("topics.foot_target", "leg/foot_target", "Foot targets (geometry_msgs/msg/PoseStamped)"),

@@ -84,6 +84,8 @@ pub struct NodeParams {
     pub diagnostics_period: f64,
     /// s: the liveliness lease the foot-target writer offers.
     pub target_liveliness_lease: f64,
+    /// s a foot-target send window may stay full before the writer is replaced.
+    pub target_writer_reset_after: f64,
 }
 
 /// Everything the node runs with, validated together.

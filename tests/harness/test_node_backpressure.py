@@ -5,7 +5,8 @@ ones while one matched reliable reader has that many unacknowledged. A hung cont
 it. The node must then keep handling every input at once (it publishes with
 `WhenFull::Fail` rather than waiting 100 ms per sample on its one event-loop thread), say
 on /diagnostics that foot targets are not being sent, not flood its log, and send again
-once the reader acknowledges. A target that was not sent does not become the step limit's
+once the reader acknowledges, or, if it never does, replace the writer after
+target_writer_reset_after. A target that was not sent does not become the step limit's
 reference (tested without DDS in src/node/core.rs).
 """
 
@@ -50,11 +51,11 @@ def stalled_subscriber(dds_ok, domain_id):
             proc.wait(timeout=5)
 
 
-def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_factory, params_file,
-                                                                  stalled_subscriber):
-    proc, lines = stalled_subscriber
-    node = node_factory(params_file)
-    harness.handshake(inputs=("angles",), outputs=("foot_target", "diagnostics"))
+def stop_and_fill_the_window(harness, proc, lines, node):
+    """Makes sure the extra subscriber is one of the writer's readers, SIGSTOPs it and
+    sends WINDOW + EXTRA commands (tiny steps, all accepted): the first WINDOW fill the
+    send window, the rest cannot be sent. Returns (the target count before, when the
+    flood ended)."""
     assert lh.wait_until(lambda: "matched" in lines, 15), "the extra subscriber never matched the node"
     # Until the node's writer has the extra reader too: it receives a target.
     k = 0
@@ -65,17 +66,22 @@ def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_
     assert any(ln.startswith("got") for ln in lines), f"the extra subscriber got no target\n{node.logs()}"
     time.sleep(0.3)  # its acknowledgements arrive; the window starts empty
     os.kill(proc.pid, signal.SIGSTOP)
-
-    # WINDOW + EXTRA commands, tiny steps (all accepted): the first WINDOW fill the send
-    # window, the rest cannot be sent.
-    targets = harness.col["foot_target"]
-    before = len(targets)
+    before = len(harness.col["foot_target"])
     for i in range(WINDOW + EXTRA):
         harness.pub["angles"].publish(harness.angles_msg({"knee_flexion": 1e-4 + 1e-6 * (i % 100)},
                                                          stamp=2_000_000_000 + i))
         if i % 500 == 499:
             time.sleep(0.02)  # lets the harness's own reader keep up
-    flood_end = time.monotonic()
+    return before, time.monotonic()
+
+
+def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_factory, params_file,
+                                                                  stalled_subscriber):
+    proc, lines = stalled_subscriber
+    node = node_factory(params_file)
+    harness.handshake(inputs=("angles",), outputs=("foot_target", "diagnostics"))
+    targets = harness.col["foot_target"]
+    before, flood_end = stop_and_fill_the_window(harness, proc, lines, node)
 
     # Still responsive: a bad command right after the flood is refused and diagnosed at once
     # (with ros2-client's default 100 ms wait per unsendable target it queued behind EXTRA
@@ -120,3 +126,53 @@ def test_a_stalled_foot_target_subscriber_does_not_stall_the_node(harness, node_
     log = node.stderr_text()
     warned = [ln for ln in log.splitlines() if "foot_target" in ln and "not sent" in ln]
     assert 1 <= len(warned) <= 5, f"{len(warned)} log lines about unsent targets:\n" + "\n".join(warned[:10])
+
+
+RESET_AFTER = 1.0  # s: target_writer_reset_after in the next test (the default is 5 s)
+
+
+def test_a_subscriber_that_never_acknowledges_gets_a_new_writer(harness, node_factory, tmp_path,
+                                                                 stalled_subscriber):
+    """The end state of the flood wedge, made on purpose. A capture of the wedge showed a
+    matched Fast DDS reader asking for the same repairs every 100 ms and never accepting
+    them, so the writer's window stayed full and no subscriber got a target again; here
+    the reader that never acknowledges is a stopped process. After
+    target_writer_reset_after of a full window the node replaces its writer: the harness's
+    reader, which does acknowledge, gets targets again while the stopped one stays
+    stopped, and /diagnostics counts the reset."""
+    proc, lines = stalled_subscriber
+    node = node_factory(lh.write_params(tmp_path / "reset.yaml",
+                                        f"    target_writer_reset_after: {RESET_AFTER}\n"))
+    harness.handshake(inputs=("angles",), outputs=("foot_target", "diagnostics"))
+    before, flood_end = stop_and_fill_the_window(harness, proc, lines, node)
+    got_in_flood = len(harness.col["foot_target"]) - before
+    assert got_in_flood <= WINDOW, "more than the send window went out while a reader acknowledged nothing"
+
+    # One command every 0.1 s: refused while the window is full; then the writer is
+    # replaced, and once the harness's reader has matched the new one, answered.
+    answered = None
+    k = 0
+    deadline = time.monotonic() + RESET_AFTER + 15
+    while answered is None and time.monotonic() < deadline:
+        k += 1
+        answered = harness.command({"knee_flexion": 1e-4 + 1e-6 * (k % 100)}, stamp=5_000_000_000 + k,
+                                   timeout=0.1)
+    took = time.monotonic() - flood_end
+    assert answered is not None, (f"no foot target within {RESET_AFTER + 15:.0f} s of the window filling "
+                                  f"\n{node.logs()}")
+    print(f"{got_in_flood} targets during the flood; answered again {took:.2f} s after it, "
+          f"after {k} commands")
+    with open(f"/proc/{proc.pid}/stat") as f:
+        assert f.read().split(")")[-1].split()[0] == "T", "the stalled subscriber is no longer stopped"
+    assert k > 1, "the first command after the flood was answered: the window was not full"
+
+    start = len(harness.col["diagnostics"])
+    harness.command({"knee_flexion": 1e-4}, stamp=6_000_000_000, timeout=1.0)
+    s = lh.commands_status(harness, start, lambda s: s["level"] == lh.OK, 3.0)
+    assert s is not None, f"no OK commands status after the reset\n{node.logs()}"
+    resets = int(s["values"]["writer_resets"])
+    # One per RESET_AFTER of refusals at most (the new writer gets its own).
+    assert 1 <= resets <= int(took / RESET_AFTER) + 1, s
+    assert int(s["values"]["not_sent"]) >= EXTRA, s
+    log = node.stderr_text()
+    assert "replaced the writer" in log, log[-2000:]
