@@ -27,7 +27,7 @@ fn allocations_per_call(label: &str, mut f: impl FnMut()) {
 
 fn kinematics(c: &mut Criterion) {
     let leg = LegConfig::builtin().leg().expect("default leg");
-    let q = Anatomical(POSE).to_dh();
+    let q = leg.to_dh(&Anatomical(POSE));
     let anat = Anatomical(POSE);
     let chain = k::Chain::<f64>::from_urdf_file(URDF).expect("generated URDF loads in k");
     let foot = chain.find_link("foot").expect("foot link in URDF");
@@ -61,7 +61,7 @@ fn kinematics(c: &mut Criterion) {
     let mut g = c.benchmark_group("fk_foot");
     // Ours includes the anatomical → DH mapping, since k takes anatomical values.
     g.bench_function("leg_dh", |b| {
-        b.iter(|| leg.foot_pose(&black_box(anat).to_dh()))
+        b.iter(|| leg.foot_pose(&leg.to_dh(&black_box(anat))))
     });
     g.bench_function("k", |b| {
         b.iter(|| {
@@ -76,7 +76,7 @@ fn kinematics(c: &mut Criterion) {
     let mut g = c.benchmark_group("fk_all_frames");
     g.bench_function("leg_dh", |b| {
         b.iter(|| {
-            leg.forward_kinematics(&black_box(anat).to_dh(), &mut frames);
+            leg.forward_kinematics(&leg.to_dh(&black_box(anat)), &mut frames);
             frames.frames[10].translation.x
         })
     });
@@ -91,7 +91,7 @@ fn kinematics(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("jacobian");
     g.bench_function("leg_dh", |b| {
-        b.iter(|| leg.foot_jacobian(&black_box(anat).to_dh()))
+        b.iter(|| leg.foot_jacobian(&leg.to_dh(&black_box(anat))))
     });
     g.bench_function("k", |b| {
         b.iter(|| {

@@ -17,8 +17,7 @@ use urdf_rs::{
 
 use crate::config::LegConfig;
 use crate::model::dh::{rot_x, rot_z};
-use crate::model::joints::{ANATOMICAL_SIGN, STRAIGHT_LEG_DH};
-use crate::model::leg::{mirror, pelvis_from_w};
+use crate::model::leg::pelvis_from_w;
 use crate::model::{Anatomical, Joint, JointKind, JointLimits, Leg, Limit, Side, JOINT_COUNT};
 
 /// Name of the generated robot.
@@ -182,30 +181,20 @@ impl LinkTree {
     /// The tree of `leg`, with `limits` on its moving joints.
     pub fn new(leg: &Leg, limits: &JointLimits) -> Self {
         let side = leg.side();
-        let oriented = |t: IsometryMatrix3<f64>| match side {
-            Side::Right => t,
-            Side::Left => mirror(&t),
-        };
-        // A mirrored revolute joint turns the other way about z (M·Rz(θ)·M = Rz(−θ)).
-        let revolute_mirror = match side {
-            Side::Right => 1.0,
-            Side::Left => -1.0,
-        };
 
         let mut joints = Vec::with_capacity(JOINT_COUNT + 3);
         let mut parent = ROOT_LINK;
         // Pose of DH frame i−1 in the current parent link, still to be applied.
         let mut pending = pelvis_from_w();
 
-        for (joint, dh) in Joint::ALL.iter().zip(leg.links()) {
-            let i = joint.index();
+        // Each DH link A(q) = Rz(θ)·Tz(d)·Tx(a)·Rx(α) becomes a joint origin (the link's
+        // part before the motion, at the straight leg), the motion about or along z by
+        // S·anat, and the part after it, which goes into the next origin.
+        for ((joint, dh), row) in Joint::ALL.iter().zip(leg.links()).zip(&leg.table().rows) {
             let limit = limits.get(*joint);
             let (before, after, motion) = match dh.kind {
                 JointKind::Revolute => (
-                    IsometryMatrix3::from_parts(
-                        Translation3::identity(),
-                        rot_z(STRAIGHT_LEG_DH[i]),
-                    ),
+                    IsometryMatrix3::from_parts(Translation3::identity(), rot_z(row.q0)),
                     IsometryMatrix3::from_parts(
                         Translation3::new(0.0, 0.0, dh.d),
                         Rotation3::identity(),
@@ -215,35 +204,34 @@ impl LinkTree {
                     ),
                     Motion::Revolute {
                         joint: *joint,
-                        axis_sign: ANATOMICAL_SIGN[i] * revolute_mirror,
+                        axis_sign: row.sign,
                         limit,
                     },
                 ),
                 JointKind::Prismatic => (
                     IsometryMatrix3::from_parts(
-                        Translation3::new(0.0, 0.0, STRAIGHT_LEG_DH[i]),
+                        Translation3::new(0.0, 0.0, row.q0),
                         rot_z(dh.theta),
                     ),
                     IsometryMatrix3::from_parts(Translation3::new(dh.a, 0.0, 0.0), rot_x(dh.alpha)),
-                    // The mirror keeps z's sign along a translation.
                     Motion::Prismatic {
                         joint: *joint,
-                        axis_sign: ANATOMICAL_SIGN[i],
+                        axis_sign: row.sign,
                         limit,
                     },
                 ),
             };
-            // `pending` starts as the pelvis → W offset, which is not mirrored: W keeps its
-            // physical axes for both sides and only the DH chain inside it is.
+            // `pending` starts as the pelvis → W offset, the same for both sides: W keeps
+            // its physical axes, and the left leg's chain is its own table inside it.
             let child = child_link(*joint);
             joints.push(UrdfJoint {
                 name: joint.name(),
                 parent,
                 child,
-                origin: pending * oriented(before),
+                origin: pending * before,
                 motion,
             });
-            pending = oriented(after);
+            pending = after;
             parent = child;
 
             if let Some((marker, name)) = marker_after(*joint) {

@@ -31,8 +31,8 @@ fn motion(side: Side, base: Anatomical, joint: Joint) -> Motion {
     let leg = leg(side);
     let mut moved = base;
     moved.set(joint, base.get(joint) + DELTA);
-    let a: LegFrames = leg.frames(&base.to_dh());
-    let b: LegFrames = leg.frames(&moved.to_dh());
+    let a: LegFrames = leg.frames(&leg.to_dh(&base));
+    let b: LegFrames = leg.frames(&leg.to_dh(&moved));
     let w: Matrix3<f64> = b.foot().rotation.matrix() * a.foot().rotation.matrix().transpose();
     Motion {
         knee: b.knee() - a.knee(),

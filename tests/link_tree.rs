@@ -86,7 +86,7 @@ proptest! {
         let tree = LinkTree::new(&leg, &LegConfig::builtin().limits);
         prop_assert_eq!(tree.side(), side);
         let e = edges(&tree, &anat);
-        let q = anat.to_dh();
+        let q = leg.to_dh(&anat);
         let frames = leg.frames(&q);
         let root_w = tree.root_from_w();
         prop_assert_eq!(max_diff(&root_w, &pelvis_from_w()), (0.0, 0.0));
@@ -94,7 +94,7 @@ proptest! {
         let (dp, dr) = max_diff(&in_root(&e, "foot"), &foot);
         prop_assert!(dp < TOL && dr < TOL, "foot: {dp:e} m, {dr:e}");
         for (link, frame) in [("knee", KNEE_FRAME), ("tibia_top", TIBIA_TOP_FRAME), ("foot", FOOT_FRAME)] {
-            let (dp, dr) = max_diff(&in_root(&e, link), &(root_w * frames.frames[frame]));
+            let (dp, dr) = max_diff(&in_root(&e, link), &(root_w * frames.get(frame)));
             prop_assert!(dp < TOL && dr < TOL, "{link}: {dp:e} m, {dr:e}");
         }
     }

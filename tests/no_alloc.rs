@@ -9,9 +9,9 @@ use counting::allocations;
 fn kinematics_calls_do_not_allocate() {
     let leg = leg_dh::model::Leg::new(leg_dh::model::Side::Left, 0.453, 0.372).unwrap();
     let mut frames = leg_dh::model::LegFrames::default();
-    let mut q =
-        leg_dh::model::Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3])
-            .to_dh();
+    let mut q = leg.to_dh(&leg_dh::model::Anatomical([
+        0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3,
+    ]));
     let before = allocations();
     let mut sink = 0.0;
     for i in 0..1000 {

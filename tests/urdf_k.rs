@@ -71,7 +71,7 @@ proptest! {
         chain.update_transforms();
 
         let leg = config.leg().expect("a valid config gives a leg");
-        let q = Anatomical(a).to_dh();
+        let q = leg.to_dh(&Anatomical(a));
         for (link, frame) in [("knee", KNEE_FRAME), ("tibia_top", TIBIA_TOP_FRAME), ("foot", FOOT_FRAME)] {
             let ours = pelvis_from_w() * leg.frame(&q, frame);
             let (p, r) = k_pose(&chain, link);

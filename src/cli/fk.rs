@@ -117,7 +117,7 @@ fn evaluate(
 ) -> Result<FkLine, String> {
     let values = parse_vector(text)?;
     let anat = if dh {
-        DhVariables(values).to_anatomical()
+        leg.to_anatomical(&DhVariables(values))
     } else {
         Anatomical(values)
     };
@@ -125,7 +125,7 @@ fn evaluate(
     let q = if dh {
         DhVariables(values)
     } else {
-        anat.to_dh()
+        leg.to_dh(&anat)
     };
     let f = leg.frames(&q);
     let v = |p: nalgebra::Vector3<f64>| [p.x, p.y, p.z];

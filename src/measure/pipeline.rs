@@ -1,9 +1,10 @@
 //! One synchronized sample of pelvis, femur and tibia poses → one [`Measurement`].
 //!
-//! The computation runs in W (hip centre, x lateral, y anterior, z superior). A left leg
-//! is mirrored into a right one (x → −x), measured with the right-leg formulas and the
-//! results mirrored back (docs/model.md §1, §6). Reported points and error vectors
-//! are in the tracking frame, as the node's `ModelError` message carries them.
+//! The computation runs in W (hip centre, x lateral, y anterior, z superior). The model
+//! side is the patient's own table (src/model/table.rs); only the angle extraction, whose
+//! formulas are written for a right leg, sees a left leg's vectors through the table's
+//! mirror (docs/model.md §1, §6). Reported points and error vectors are in the tracking
+//! frame, as the node's `ModelError` message carries them.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -59,27 +60,17 @@ pub struct Measurement {
     pub foot_model_w: Vector3<f64>,
 }
 
-/// The configured measurement: an immutable right-leg chain with the CT lengths, the
+/// The configured measurement: the patient's chain with the CT lengths, the
 /// calibration, limits, the knee coupling curves and the bound, built once.
 #[derive(Debug, Clone)]
 pub struct Measurer {
     leg: Leg,
-    side: Side,
     calibration: Calibration,
     /// W's axes in the pelvis body's frame, as a matrix.
     pelvis_r_w: Matrix3<f64>,
     limits: JointLimits,
     coupling: KneeCoupling,
     bound: UncertaintyBound,
-}
-
-#[inline]
-fn mirror_if(left: bool, v: Vector3<f64>) -> Vector3<f64> {
-    if left {
-        Vector3::new(-v.x, v.y, v.z)
-    } else {
-        v
-    }
 }
 
 impl Measurer {
@@ -93,8 +84,7 @@ impl Measurer {
         uncertainty: &UncertaintyInputs,
     ) -> Result<Self, MeasurerError> {
         Ok(Self {
-            leg: Leg::new(Side::Right, femur_length, tibia_length)?,
-            side,
+            leg: Leg::new(side, femur_length, tibia_length)?,
             calibration: *calibration,
             pelvis_r_w: calibration
                 .model_frame_orientation
@@ -132,8 +122,7 @@ impl Measurer {
         a.set(Joint::KneeSliding, translations[0]);
         a.set(Joint::KneeMedial, translations[1]);
         a.set(Joint::KneeGap, translations[2]);
-        let left = self.side == Side::Left;
-        let foot = mirror_if(left, self.leg.foot_pose(&a.to_dh()).translation.vector);
+        let foot = self.leg.foot_pose(&self.leg.to_dh(&a)).translation.vector;
         (foot - m.foot_measured_w).norm()
     }
 
@@ -145,23 +134,24 @@ impl Measurer {
         tibia: &RigidPose,
     ) -> Result<Measurement, MeasureError> {
         let c = &self.calibration;
-        let left = self.side == Side::Left;
         let hip = pelvis.point(&c.hip_center);
         let r_w = pelvis.rotation * self.pelvis_r_w;
         let w_t = r_w.transpose();
         let knee_t = femur.point(&c.condyle_center);
         let top_t = tibia.point(&c.tibia_top);
         let foot_t = tibia.point(&c.ankle_center);
-        // Everything in W, mirrored to a right leg if need be.
-        let in_w = |p: Vector3<f64>| mirror_if(left, w_t * (p - hip));
+        // Everything in W.
+        let in_w = |p: Vector3<f64>| w_t * (p - hip);
         let k = in_w(knee_t);
         let p = in_w(top_t);
         let f = in_w(foot_t);
-        let ml_f = mirror_if(left, w_t * femur.direction(&c.femur_ml_axis));
-        let ml_t = mirror_if(left, w_t * tibia.direction(&c.tibia_ml_axis));
+        let ml_f = w_t * femur.direction(&c.femur_ml_axis);
+        let ml_t = w_t * tibia.direction(&c.tibia_ml_axis);
 
-        let r_c = segment_frame("femur", &Vector3::zeros(), &k, &ml_f)?;
-        let r_t = segment_frame("tibia", &p, &f, &ml_t)?;
+        // The angles, by the right leg's formulas.
+        let right = |v: Vector3<f64>| self.leg.table().as_right(v);
+        let r_c = segment_frame("femur", &Vector3::zeros(), &right(k), &right(ml_f))?;
+        let r_t = segment_frame("tibia", &right(p), &right(f), &right(ml_t))?;
         let (hip_flexion, hip_adduction, hip_rotation) = xyz(&r_c);
         let (a, knee_varus, knee_rotation) = xyz(&(r_c.transpose() * r_t));
         let knee_flexion = -a;
@@ -175,7 +165,7 @@ impl Measurer {
         angles.set(Joint::KneeRotation, knee_rotation);
 
         // The paper's model: knee translations zero.
-        let frames = self.leg.frames(&angles.to_dh());
+        let frames = self.leg.frames(&self.leg.to_dh(&angles));
         let knee_model = frames.knee();
         let foot_model = frames.foot().translation.vector;
 
@@ -199,10 +189,9 @@ impl Measurer {
             out_of_limits[joint.index()] = !self.limits.get(joint).contains(angles.get(joint));
         }
 
-        // Back to the patient's side, then to the tracking frame.
-        let phys = |v: Vector3<f64>| mirror_if(left, v);
-        let point = |v: Vector3<f64>| hip + r_w * phys(v);
-        let vector = |v: Vector3<f64>| r_w * phys(v);
+        // To the tracking frame.
+        let point = |v: Vector3<f64>| hip + r_w * v;
+        let vector = |v: Vector3<f64>| r_w * v;
         let knee_error = vector(knee_model - k);
         let foot_error = vector(foot_model - f);
         let foot_error_coupled = vector(foot_coupled - f);
@@ -225,10 +214,10 @@ impl Measurer {
             foot_error_coupled,
             uncertainty_bound: self.bound.e_max,
             within_bound: foot_error_coupled_norm <= self.bound.e_max,
-            knee_measured_w: phys(k),
-            foot_measured_w: phys(f),
-            knee_model_w: phys(knee_model),
-            foot_model_w: phys(foot_model),
+            knee_measured_w: k,
+            foot_measured_w: f,
+            knee_model_w: knee_model,
+            foot_model_w: foot_model,
         })
     }
 }

@@ -7,34 +7,27 @@
 use nalgebra::{SMatrix, Vector3};
 
 use super::dh::JointKind;
-use super::joints::{DhVariables, ANATOMICAL_SIGN, JOINT_COUNT};
-use super::leg::{Leg, LegFrames, Side, FOOT_FRAME, KNEE_FRAME};
+use super::joints::{DhVariables, JOINT_COUNT};
+use super::leg::{Frame, Leg, LegFrames, FOOT_FRAME, KNEE_FRAME};
 
 /// 6 × 10: [linear; angular] per joint.
 pub type Jacobian = SMatrix<f64, 6, JOINT_COUNT>;
 
 impl Leg {
-    /// Jacobian of the origin of frame `point_frame` (1…10), from precomputed frames.
-    /// Joints beyond `point_frame` do not move it and get zero columns.
-    pub fn jacobian_from_frames(&self, frames: &LegFrames, point_frame: usize) -> Jacobian {
+    /// Jacobian of the origin of `point` with respect to this side's DH variables, from
+    /// precomputed frames. Joints beyond `point` do not move it and get zero columns.
+    pub fn jacobian_from_frames(&self, frames: &LegFrames, point: Frame) -> Jacobian {
         let mut j = Jacobian::zeros();
-        let n = point_frame.min(JOINT_COUNT);
+        let n = point.index();
         let p = frames.frames[n].translation.vector;
-        // The mirrored chain turns each revolute joint the other way about its z axis
-        // (M·Rz(θ)·M = Rz(−θ)); prismatic joints still slide along +z.
-        let revolute_sign = match self.side() {
-            Side::Right => 1.0,
-            Side::Left => -1.0,
-        };
         for (i, link) in self.links().iter().enumerate().take(n) {
             let frame = &frames.frames[i];
             let z: Vector3<f64> = frame.rotation.matrix().column(2).into_owned();
             match link.kind {
                 JointKind::Revolute => {
-                    let axis = z * revolute_sign;
-                    let v = axis.cross(&(p - frame.translation.vector));
+                    let v = z.cross(&(p - frame.translation.vector));
                     j.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
-                    j.fixed_view_mut::<3, 1>(3, i).copy_from(&axis);
+                    j.fixed_view_mut::<3, 1>(3, i).copy_from(&z);
                 }
                 JointKind::Prismatic => {
                     j.fixed_view_mut::<3, 1>(0, i).copy_from(&z);
@@ -55,15 +48,16 @@ impl Leg {
         let frames = self.frames(q);
         self.jacobian_from_frames(&frames, KNEE_FRAME)
     }
-}
 
-/// The same Jacobian with respect to the anatomical values: `J_anat = J_dh · diag(S)`.
-pub fn to_anatomical(j: &Jacobian) -> Jacobian {
-    let mut out = *j;
-    for (i, s) in ANATOMICAL_SIGN.iter().enumerate() {
-        out.column_mut(i).scale_mut(*s);
+    /// The same Jacobian with respect to the anatomical values: `J_anat = J_dh · diag(S)`
+    /// with this side's signs S.
+    pub fn to_anatomical_jacobian(&self, j: &Jacobian) -> Jacobian {
+        let mut out = *j;
+        for (i, row) in self.table().rows.iter().enumerate() {
+            out.column_mut(i).scale_mut(row.sign);
+        }
+        out
     }
-    out
 }
 
 #[cfg(test)]
@@ -75,7 +69,7 @@ mod tests {
 
     /// Central finite difference of FK: position by subtraction, orientation by the
     /// axial vector of (R(q+h) − R(q−h))·R(q)ᵀ / 2h.
-    fn numeric(leg: &Leg, q: &DhVariables, frame: usize) -> Jacobian {
+    fn numeric(leg: &Leg, q: &DhVariables, frame: Frame) -> Jacobian {
         let h = 1e-6;
         let mut j = Jacobian::zeros();
         let r0: Matrix3<f64> = *leg.frame(q, frame).rotation.matrix();
@@ -108,11 +102,11 @@ mod tests {
             let leg = Leg::new(side, 0.453, 0.372).unwrap();
             let mut anat = a;
             for i in [0, 5, 7, 8] { anat[i] *= 0.03; } // translations in metres
-            let q = crate::model::Anatomical(anat).to_dh();
+            let q = leg.to_dh(&crate::model::Anatomical(anat));
             for (analytic, frame) in [(leg.foot_jacobian(&q), FOOT_FRAME), (leg.knee_jacobian(&q), KNEE_FRAME)] {
                 let fd = numeric(&leg, &q, frame);
                 let err = (analytic - fd).abs().max();
-                prop_assert!(err < 1e-7, "frame {} side {:?}: err {}", frame, side, err);
+                prop_assert!(err < 1e-7, "frame {:?} side {:?}: err {}", frame, side, err);
             }
         }
     }
@@ -120,12 +114,39 @@ mod tests {
     #[test]
     fn anatomical_jacobian_flips_hip_and_tibial_rotation_columns() {
         let leg = Leg::new(Side::Right, 0.453, 0.372).unwrap();
-        let q =
-            crate::model::Anatomical([0.0, 0.3, 0.1, 0.2, 1.0, 0.0, 0.0, 0.0, 0.0, 0.1]).to_dh();
+        let q = leg.to_dh(&crate::model::Anatomical([
+            0.0, 0.3, 0.1, 0.2, 1.0, 0.0, 0.0, 0.0, 0.0, 0.1,
+        ]));
         let j = leg.foot_jacobian(&q);
-        let ja = to_anatomical(&j);
+        let ja = leg.to_anatomical_jacobian(&j);
         assert_eq!(ja.column(3), -j.column(3));
         assert_eq!(ja.column(9), -j.column(9));
         assert_eq!(ja.column(4), j.column(4));
+    }
+
+    /// The anatomical Jacobian of the left leg is the mirror of the right one's: the same
+    /// anatomical motion moves the foot the mirrored way (M = diag(−1, 1, 1); angular
+    /// velocity is a pseudovector, so it mirrors as −M·ω).
+    #[test]
+    fn anatomical_jacobians_of_the_two_sides_are_mirror_images() {
+        let a =
+            crate::model::Anatomical([0.01, 0.3, 0.1, 0.2, 1.0, 0.004, 0.05, 0.001, 0.002, 0.1]);
+        let right = Leg::new(Side::Right, 0.453, 0.372).unwrap();
+        let left = Leg::new(Side::Left, 0.453, 0.372).unwrap();
+        let jr = right.to_anatomical_jacobian(&right.foot_jacobian(&right.to_dh(&a)));
+        let jl = left.to_anatomical_jacobian(&left.foot_jacobian(&left.to_dh(&a)));
+        let m = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+        for i in 0..JOINT_COUNT {
+            let v = m * jr.fixed_view::<3, 1>(0, i);
+            let w = -(m * jr.fixed_view::<3, 1>(3, i));
+            assert!(
+                (jl.fixed_view::<3, 1>(0, i) - v).norm() < 1e-14,
+                "column {i}"
+            );
+            assert!(
+                (jl.fixed_view::<3, 1>(3, i) - w).norm() < 1e-14,
+                "column {i}"
+            );
+        }
     }
 }

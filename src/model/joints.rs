@@ -1,10 +1,10 @@
-//! The ten canonical joints, in DH order, with the anatomical ↔ DH mapping `q = q0 + S ⊙ anat`.
+//! The ten canonical joints, in DH order. Their anatomical ↔ DH mapping `q = q0 + S ⊙ anat`
+//! is per side, in the leg table (src/model/table.rs).
 //!
 //! Users, config files, messages and the URDF all speak *anatomical* values (0 = straight
 //! leg, positive in the named sense). The DH vector is an internal detail of the chain;
 //! the two newtypes below keep the two from being mixed up by accident.
 
-use std::f64::consts::FRAC_PI_2;
 use std::fmt;
 
 use super::dh::JointKind;
@@ -33,28 +33,8 @@ pub enum Joint {
     KneeRotation,
 }
 
-/// Canonical joint names, in DH order.
-pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
-    "body_align",
-    "hip_flexion",
-    "hip_adduction",
-    "hip_rotation",
-    "knee_flexion",
-    "knee_sliding",
-    "knee_varus",
-    "knee_medial",
-    "knee_gap",
-    "knee_rotation",
-];
-
-/// The straight-leg DH vector q0 (docs/model.md §3.1; the paper's printed 8th entry is θ8, not q8).
-pub const STRAIGHT_LEG_DH: [f64; JOINT_COUNT] = [
-    0.0, FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, 0.0, 0.0, 0.0, 0.0, -FRAC_PI_2,
-];
-
-/// S in `q = q0 + S ⊙ anat`: the sign of each anatomical sense along its DH axis.
-pub const ANATOMICAL_SIGN: [f64; JOINT_COUNT] =
-    [1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0];
+/// Canonical joint names, in DH order (the rows of the leg table, src/model/table.rs).
+pub const JOINT_NAMES: [&str; JOINT_COUNT] = super::table::names();
 
 impl Joint {
     pub const ALL: [Joint; JOINT_COUNT] = [
@@ -86,13 +66,9 @@ impl Joint {
             .map(|i| Joint::ALL[i])
     }
 
+    /// The kind of the joint's DH link (the same on both sides).
     pub const fn kind(self) -> JointKind {
-        match self {
-            Joint::BodyAlign | Joint::KneeSliding | Joint::KneeMedial | Joint::KneeGap => {
-                JointKind::Prismatic
-            }
-            _ => JointKind::Revolute,
-        }
+        super::table::RIGHT.rows[self as usize].kind
     }
 
     /// SI unit of the joint's value, for messages.
@@ -129,28 +105,6 @@ impl Anatomical {
     pub fn set(&mut self, joint: Joint, value: f64) {
         self.0[joint.index()] = value;
     }
-
-    /// `q = q0 + S ⊙ anat`.
-    pub fn to_dh(&self) -> DhVariables {
-        let mut q = STRAIGHT_LEG_DH;
-        for (i, qi) in q.iter_mut().enumerate() {
-            *qi += ANATOMICAL_SIGN[i] * self.0[i];
-        }
-        DhVariables(q)
-    }
-}
-
-impl DhVariables {
-    pub const STRAIGHT: DhVariables = DhVariables(STRAIGHT_LEG_DH);
-
-    /// `anat = S ⊙ (q − q0)` (S is its own inverse).
-    pub fn to_anatomical(&self) -> Anatomical {
-        let mut a = [0.0; JOINT_COUNT];
-        for (i, ai) in a.iter_mut().enumerate() {
-            *ai = ANATOMICAL_SIGN[i] * (self.0[i] - STRAIGHT_LEG_DH[i]);
-        }
-        Anatomical(a)
-    }
 }
 
 #[cfg(test)]
@@ -167,6 +121,21 @@ mod tests {
     }
 
     #[test]
+    fn each_variant_indexes_the_table_row_of_its_name() {
+        for joint in Joint::ALL {
+            let snake: String = format!("{joint:?}")
+                .chars()
+                .enumerate()
+                .flat_map(|(i, c)| {
+                    let sep = (i > 0 && c.is_uppercase()).then_some('_');
+                    sep.into_iter().chain(c.to_lowercase())
+                })
+                .collect();
+            assert_eq!(snake, joint.name());
+        }
+    }
+
+    #[test]
     fn prismatic_joints_are_links_1_6_8_9() {
         let prismatic: Vec<usize> = Joint::ALL
             .iter()
@@ -174,17 +143,5 @@ mod tests {
             .map(|j| j.index() + 1)
             .collect();
         assert_eq!(prismatic, vec![1, 6, 8, 9]);
-    }
-
-    #[test]
-    fn straight_leg_maps_to_q0_and_back() {
-        assert_eq!(Anatomical::STRAIGHT.to_dh(), DhVariables::STRAIGHT);
-        let anat = Anatomical([0.01, 0.2, -0.1, 0.3, 1.0, 0.004, 0.05, -0.001, 0.002, -0.2]);
-        let back = anat.to_dh().to_anatomical();
-        for i in 0..JOINT_COUNT {
-            assert!((back.0[i] - anat.0[i]).abs() < 1e-15);
-        }
-        // Hip internal rotation of +0.3 rad lowers q4 from π/2 (S4 = −1).
-        assert!((anat.to_dh().0[3] - (FRAC_PI_2 - 0.3)).abs() < 1e-15);
     }
 }

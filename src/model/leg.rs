@@ -1,13 +1,15 @@
-//! The leg as the 10-link DH chain of docs/model.md §3: one immutable [`Leg`] per patient, and
-//! forward kinematics into a reusable [`LegFrames`] so a 1 kHz caller allocates nothing.
+//! The leg as the 10-link DH chain of docs/model.md §3: one immutable [`Leg`] per patient,
+//! built from its side's table (src/model/table.rs), and forward kinematics into a
+//! reusable [`LegFrames`] so a 1 kHz caller allocates nothing.
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::dh::{DhLink, JointKind};
-use super::joints::{DhVariables, JOINT_COUNT};
+use super::dh::DhLink;
+use super::joints::{Anatomical, DhVariables, JOINT_COUNT};
+use super::table::{LegTable, Segment};
 
 /// Which leg. A left leg is the mirror image of a right one through the sagittal plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -26,10 +28,28 @@ impl Side {
     }
 }
 
-/// Frame indices of the points of interest (docs/model.md §5).
-pub const KNEE_FRAME: usize = 4;
-pub const TIBIA_TOP_FRAME: usize = 9;
-pub const FOOT_FRAME: usize = 10;
+/// A DH frame of the chain: 0 (W) … 10 (the foot). Only in range by construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Frame(usize);
+
+impl Frame {
+    pub const fn new(n: usize) -> Option<Frame> {
+        if n <= JOINT_COUNT {
+            Some(Frame(n))
+        } else {
+            None
+        }
+    }
+
+    pub const fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// The frames of the points of interest (docs/model.md §5).
+pub const KNEE_FRAME: Frame = Frame(4);
+pub const TIBIA_TOP_FRAME: Frame = Frame(9);
+pub const FOOT_FRAME: Frame = Frame(JOINT_COUNT);
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LegError {
@@ -37,10 +57,10 @@ pub enum LegError {
     InvalidLength { name: &'static str, value: f64 },
 }
 
-/// A patient's leg: side and CT segment lengths, and the DH table they define.
+/// A patient's leg: its side's table with the CT segment lengths, as DH links.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Leg {
-    side: Side,
+    table: &'static LegTable,
     femur_length: f64,
     tibia_length: f64,
     links: [DhLink; JOINT_COUNT],
@@ -61,40 +81,21 @@ impl Default for LegFrames {
 }
 
 impl LegFrames {
+    pub fn get(&self, frame: Frame) -> &IsometryMatrix3<f64> {
+        &self.frames[frame.0]
+    }
+
     pub fn knee(&self) -> Vector3<f64> {
-        self.frames[KNEE_FRAME].translation.vector
+        self.get(KNEE_FRAME).translation.vector
     }
 
     pub fn tibia_top(&self) -> Vector3<f64> {
-        self.frames[TIBIA_TOP_FRAME].translation.vector
+        self.get(TIBIA_TOP_FRAME).translation.vector
     }
 
     pub fn foot(&self) -> &IsometryMatrix3<f64> {
-        &self.frames[FOOT_FRAME]
+        self.get(FOOT_FRAME)
     }
-}
-
-/// `M·T·M` with `M = diag(−1, 1, 1, 1)`: the sagittal mirror that turns a right leg's
-/// frame into the left leg's, still a proper rotation.
-#[inline]
-pub fn mirror(t: &IsometryMatrix3<f64>) -> IsometryMatrix3<f64> {
-    let r = t.rotation.matrix();
-    let m = Matrix3::new(
-        r[(0, 0)],
-        -r[(0, 1)],
-        -r[(0, 2)],
-        -r[(1, 0)],
-        r[(1, 1)],
-        r[(1, 2)],
-        -r[(2, 0)],
-        r[(2, 1)],
-        r[(2, 2)],
-    );
-    let p = t.translation.vector;
-    IsometryMatrix3::from_parts(
-        Translation3::new(-p.x, p.y, p.z),
-        Rotation3::from_matrix_unchecked(m),
-    )
 }
 
 /// The pose of W (hip centre, x lateral-right, y anterior, z superior) in the REP 103
@@ -108,8 +109,18 @@ pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
 }
 
 impl Leg {
-    /// Builds the DH table (docs/model.md §3.1) for the given CT lengths (L4 femur, L10 tibia).
+    /// The DH links of `side`'s table (docs/model.md §3.1) with the CT lengths (L4 femur,
+    /// L10 tibia).
     pub fn new(side: Side, femur_length: f64, tibia_length: f64) -> Result<Self, LegError> {
+        Self::from_table(LegTable::of(side), femur_length, tibia_length)
+    }
+
+    /// The links of any table, e.g. a modified one in a test.
+    pub fn from_table(
+        table: &'static LegTable,
+        femur_length: f64,
+        tibia_length: f64,
+    ) -> Result<Self, LegError> {
         for (name, value) in [
             ("femur_length", femur_length),
             ("tibia_length", tibia_length),
@@ -118,22 +129,17 @@ impl Leg {
                 return Err(LegError::InvalidLength { name, value });
             }
         }
-        use JointKind::{Prismatic as P, Revolute as R};
-        let h = FRAC_PI_2;
-        let links = [
-            DhLink::new(P, h, 0.0, 0.0, h),              // 1 body align
-            DhLink::new(R, 0.0, 0.0, 0.0, h),            // 2 hip flexion
-            DhLink::new(R, 0.0, 0.0, 0.0, -h),           // 3 hip ab/adduction
-            DhLink::new(R, 0.0, femur_length, 0.0, -h),  // 4 hip rotation
-            DhLink::new(R, 0.0, 0.0, 0.0, -h),           // 5 knee flexion
-            DhLink::new(P, 0.0, 0.0, 0.0, 0.0),          // 6 knee sliding
-            DhLink::new(R, 0.0, 0.0, 0.0, h),            // 7 knee varus
-            DhLink::new(P, -h, 0.0, 0.0, h),             // 8 knee medial/lateral
-            DhLink::new(P, 0.0, 0.0, 0.0, 0.0),          // 9 knee gap
-            DhLink::new(R, 0.0, tibia_length, 0.0, 0.0), // 10 knee rotation
-        ];
+        let links = table.rows.map(|r| {
+            let d = r.d
+                + match r.segment {
+                    Some(Segment::Femur) => femur_length,
+                    Some(Segment::Tibia) => tibia_length,
+                    None => 0.0,
+                };
+            DhLink::new(r.kind, r.theta, d, r.a, r.alpha)
+        });
         Ok(Self {
-            side,
+            table,
             femur_length,
             tibia_length,
             links,
@@ -141,7 +147,11 @@ impl Leg {
     }
 
     pub fn side(&self) -> Side {
-        self.side
+        self.table.side
+    }
+
+    pub fn table(&self) -> &'static LegTable {
+        self.table
     }
 
     pub fn femur_length(&self) -> f64 {
@@ -152,33 +162,32 @@ impl Leg {
         self.tibia_length
     }
 
-    /// The DH table, right-leg convention (the left leg mirrors its result).
+    /// The DH links of this side, segment lengths filled in.
     pub fn links(&self) -> &[DhLink; JOINT_COUNT] {
         &self.links
     }
 
-    /// (sin θ, cos θ, d) of every link: the trigonometry, independent of the product.
+    /// `q = q0 + S ⊙ anat` of this side.
     #[inline]
-    fn trig(&self, q: &DhVariables) -> [(f64, f64, f64); JOINT_COUNT] {
-        std::array::from_fn(|i| self.links[i].sin_cos_d(q.0[i]))
+    pub fn to_dh(&self, anat: &Anatomical) -> DhVariables {
+        self.table.to_dh(anat)
     }
 
+    /// `anat = S ⊙ (q − q0)` of this side.
     #[inline]
-    fn oriented(&self, t: IsometryMatrix3<f64>) -> IsometryMatrix3<f64> {
-        match self.side {
-            Side::Right => t,
-            Side::Left => mirror(&t),
-        }
+    pub fn to_anatomical(&self, q: &DhVariables) -> Anatomical {
+        self.table.to_anatomical(q)
     }
 
     /// Every frame 0…10 in W for DH variables `q`, written into `out`.
     pub fn forward_kinematics(&self, q: &DhVariables, out: &mut LegFrames) {
         let mut t = IsometryMatrix3::identity();
         out.frames[0] = t;
-        let trig = self.trig(q);
+        let trig: [(f64, f64, f64); JOINT_COUNT] =
+            std::array::from_fn(|i| self.links[i].sin_cos_d(q.0[i]));
         for (i, link) in self.links.iter().enumerate() {
             t = link.post_multiply_with(&t, trig[i]);
-            out.frames[i + 1] = self.oriented(t);
+            out.frames[i + 1] = t;
         }
     }
 
@@ -189,18 +198,17 @@ impl Leg {
         out
     }
 
-    /// Pose of frame `n` (0…10) in W, multiplying only the links up to it.
-    pub fn frame(&self, q: &DhVariables, n: usize) -> IsometryMatrix3<f64> {
-        match n {
-            0 => IsometryMatrix3::identity(),
-            KNEE_FRAME => self.product::<KNEE_FRAME>(q),
-            FOOT_FRAME => self.product::<FOOT_FRAME>(q),
-            n => {
+    /// Pose of `frame` in W, multiplying only the links up to it.
+    pub fn frame(&self, q: &DhVariables, frame: Frame) -> IsometryMatrix3<f64> {
+        match frame {
+            KNEE_FRAME => self.product::<4>(q),
+            FOOT_FRAME => self.product::<JOINT_COUNT>(q),
+            Frame(n) => {
                 let mut t = IsometryMatrix3::identity();
-                for (i, link) in self.links.iter().enumerate().take(n.min(JOINT_COUNT)) {
+                for (i, link) in self.links.iter().enumerate().take(n) {
                     t = link.post_multiply(&t, q.0[i]);
                 }
-                self.oriented(t)
+                t
             }
         }
     }
@@ -214,7 +222,7 @@ impl Leg {
         for (link, trig) in self.links.iter().zip(trig) {
             t = link.post_multiply_with(&t, trig);
         }
-        self.oriented(t)
+        t
     }
 
     /// Pose of the foot (ankle centre, DH frame 10) in W.
@@ -232,7 +240,8 @@ impl Leg {
 mod tests {
     use super::*;
     use crate::model::dh::{rot_x, rot_z};
-    use crate::model::joints::{Anatomical, Joint};
+    use crate::model::joints::Joint;
+    use nalgebra::Matrix3;
     use proptest::prelude::*;
 
     const L4: f64 = 0.453;
@@ -248,7 +257,7 @@ mod tests {
 
     #[test]
     fn straight_leg_hand_values() {
-        let f = right().frames(&DhVariables::STRAIGHT);
+        let f = right().frames(&right().table().straight());
         assert!((f.knee() - Vector3::new(0.0, 0.0, -L4)).norm() < 1e-15);
         assert!((f.tibia_top() - Vector3::new(0.0, 0.0, -L4)).norm() < 1e-15);
         assert!((f.foot().translation.vector - Vector3::new(0.0, 0.0, -(L4 + L10))).norm() < 1e-15);
@@ -259,7 +268,7 @@ mod tests {
     #[test]
     fn left_straight_leg_is_the_same_and_foot_rotation_mirrors() {
         let left = Leg::new(Side::Left, L4, L10).unwrap();
-        let f = left.frames(&DhVariables::STRAIGHT);
+        let f = left.frames(&left.table().straight());
         assert!((f.foot().translation.vector - Vector3::new(0.0, 0.0, -(L4 + L10))).norm() < 1e-15);
         let expected = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
         assert!((f.foot().rotation.matrix() - expected).abs().max() < 1e-15);
@@ -327,9 +336,11 @@ mod tests {
         fn left_leg_is_the_mirror_of_the_right(
             a in proptest::array::uniform10(-0.5f64..0.5)
         ) {
-            let q = Anatomical(a).to_dh();
-            let r = right().frames(&q);
-            let l = Leg::new(Side::Left, L4, L10).unwrap().frames(&q);
+            // Each side through its own table: the left one is derived by the mirror
+            // rule, and checked here against the mirror M·T·M of the right leg's frames.
+            let left = Leg::new(Side::Left, L4, L10).unwrap();
+            let r = right().frames(&right().to_dh(&Anatomical(a)));
+            let l = left.frames(&left.to_dh(&Anatomical(a)));
             for i in 0..=JOINT_COUNT {
                 let m = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
                 let expect_r = m * r.frames[i].rotation.matrix() * m;
@@ -343,9 +354,10 @@ mod tests {
 
     #[test]
     fn foot_pose_and_frames_agree() {
-        let q = Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]).to_dh();
+        let a = Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]);
         for side in [Side::Right, Side::Left] {
             let leg = Leg::new(side, L4, L10).unwrap();
+            let q = leg.to_dh(&a);
             let f = leg.frames(&q);
             let d = (leg.foot_pose(&q).to_homogeneous() - f.foot().to_homogeneous())
                 .abs()
@@ -362,6 +374,8 @@ mod tests {
             b.set(*j, 0.01);
         }
         let leg = right();
-        assert!((leg.knee_position(&a.to_dh()) - leg.knee_position(&b.to_dh())).norm() < 1e-15);
+        assert!(
+            (leg.knee_position(&leg.to_dh(&a)) - leg.knee_position(&leg.to_dh(&b))).norm() < 1e-15
+        );
     }
 }

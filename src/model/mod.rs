@@ -7,10 +7,12 @@ pub mod jacobian;
 pub mod joints;
 pub mod leg;
 pub mod limits;
+pub mod table;
 
 pub use coupling::{KneeCoupling, SlidingCurve};
 pub use dh::{DhLink, JointKind};
 pub use jacobian::Jacobian;
 pub use joints::{Anatomical, DhVariables, Joint, JOINT_COUNT, JOINT_NAMES};
-pub use leg::{pelvis_from_w, Leg, LegError, LegFrames, Side};
+pub use leg::{pelvis_from_w, Frame, Leg, LegError, LegFrames, Side};
 pub use limits::{JointError, JointLimits, Limit, Procedure};
+pub use table::{LegTable, Row};

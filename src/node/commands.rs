@@ -224,8 +224,8 @@ impl CommandGate {
         } else {
             anat
         };
-        let target = place.frame_from_w * model.leg.foot_pose(&run.to_dh());
-        let straight = || place.frame_from_w * model.leg.foot_pose(&Anatomical::STRAIGHT.to_dh());
+        let target = place.frame_from_w * model.leg.foot_pose(&model.leg.to_dh(&run));
+        let straight = || place.frame_from_w * model.leg.foot_pose(&model.leg.table().straight());
         let (from, base, base_rotation) = match (self.newest(), place.measured_foot) {
             (Some((t, _)), _) => (
                 "the last published target",
@@ -376,7 +376,10 @@ mod tests {
         let g = CommandGate::new();
         let a = with(Joint::KneeFlexion, 0.05);
         let acc = g.check(&m, a, "", &root(), Instant::now()).unwrap();
-        assert_eq!(acc.target, pelvis_from_w() * m.leg.foot_pose(&a.to_dh()));
+        assert_eq!(
+            acc.target,
+            pelvis_from_w() * m.leg.foot_pose(&m.leg.to_dh(&a))
+        );
         // Posterior is -x in the URDF root: the foot swings back by L10 sin(θ).
         assert!((acc.target.translation.x + L10 * 0.05f64.sin()).abs() < 1e-12);
     }
@@ -611,7 +614,7 @@ mod tests {
         let g = CommandGate::new();
         let measured = pelvis_from_w()
             * m.leg
-                .foot_pose(&with(Joint::KneeFlexion, 0.3).to_dh())
+                .foot_pose(&m.leg.to_dh(&with(Joint::KneeFlexion, 0.3)))
                 .translation
                 .vector;
         let place = Placement {
@@ -711,7 +714,8 @@ mod tests {
     #[test]
     fn tracking_from_w_composes_the_pelvis_pose_and_the_calibration() {
         let c = LegConfig::builtin();
-        let foot = c.leg().unwrap().foot_pose(&Anatomical::STRAIGHT.to_dh());
+        let leg = c.leg().unwrap();
+        let foot = leg.foot_pose(&leg.table().straight());
         // A pelvis body at (1, 2, 3), identity rotation and calibration: a translation.
         let p = RigidPose::from_parts("pelvis", [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0]).unwrap();
         let t = tracking_from_w(&p, &c.calibration) * foot;

@@ -11,7 +11,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use super::settings::Settings;
 use super::value::{Type, Value};
-use crate::model::{Joint, Side, JOINT_COUNT};
+use crate::model::{Joint, Side};
 
 /// Which part of the program a parameter configures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -311,58 +311,10 @@ fn check_text(t: Text, s: &str) -> Result<(), String> {
     })
 }
 
-/// Default limits (anatomical, rad or m) and the bound no limit may pass: a revolute
-/// joint within a half turn, a translation within a few centimetres.
-const JOINT_DEFAULTS: [(f64, f64, f64, &str); JOINT_COUNT] = [
-    (
-        -0.05,
-        0.05,
-        0.2,
-        "superior shift of the whole leg (set-up offset)",
-    ),
-    (
-        -20.0,
-        120.0,
-        PI,
-        "-20 deg (extension) .. 120 deg; AAOS norms",
-    ),
-    (-45.0, 30.0, PI, "-45 deg (abduction) .. 30 deg; AAOS norms"),
-    (-45.0, 40.0, PI, "-45 deg (external) .. 40 deg (internal)"),
-    (
-        -5.0,
-        140.0,
-        PI,
-        "-5 deg (hyperextension) .. 140 deg; 120 deg typical passive",
-    ),
-    (
-        -0.021,
-        0.021,
-        0.05,
-        "anterior tibial translation; paper max 21 mm",
-    ),
-    (
-        -8.0,
-        8.0,
-        PI,
-        "+-8 deg; ~0 below 10 deg flexion (anatomy, not a rule)",
-    ),
-    (
-        -0.002,
-        0.002,
-        0.05,
-        "medial tibial translation; magnitude assumed",
-    ),
-    (0.0, 0.003, 0.05, "distraction; magnitude approximate"),
-    (-35.0, 30.0, PI, "-35 deg (external) .. 30 deg (internal)"),
-];
-
-/// The default limit of `joint` (revolute defaults are written in degrees above).
+/// The default limit of `joint` (anatomical, rad or m), from the leg table.
 pub fn default_limit(joint: Joint) -> (f64, f64) {
-    let (lo, hi, _, _) = JOINT_DEFAULTS[joint.index()];
-    match joint.kind() {
-        crate::model::JointKind::Revolute => (lo.to_radians(), hi.to_radians()),
-        crate::model::JointKind::Prismatic => (lo, hi),
-    }
+    let l = crate::model::table::RIGHT.rows[joint.index()].limit;
+    (l.lower, l.upper)
 }
 
 /// The default procedures: name, free joints, why.
@@ -588,7 +540,9 @@ pub fn schema() -> &'static [(Spec, Value)] {
             out.push(spec(r));
         }
         for joint in Joint::ALL {
-            let (_, _, bound, why) = JOINT_DEFAULTS[joint.index()];
+            let crate::model::table::DefaultLimit {
+                bound, note: why, ..
+            } = crate::model::table::RIGHT.rows[joint.index()].limit;
             let (lo, hi) = default_limit(joint);
             for (upper, value) in [(false, lo), (true, hi)] {
                 out.push((

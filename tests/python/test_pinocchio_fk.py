@@ -23,6 +23,10 @@ PRISMATIC = {"body_align", "knee_sliding", "knee_medial", "knee_gap"}
 H = math.pi / 2
 Q0 = np.array([0, H, H, H, H, 0, 0, 0, 0, -H])
 S = np.array([1, 1, 1, -1, 1, 1, 1, 1, 1, -1], dtype=float)
+# The left leg's own table (docs/model.md §3.2): revolute rows have q0 and S negated.
+REVOLUTE = np.array([n not in PRISMATIC for n in NAMES])
+Q0_LEFT = np.where(REVOLUTE, -Q0, Q0)
+S_LEFT = np.where(REVOLUTE, -S, S)
 # W expressed in the REP 103 pelvis frame: Rz(-pi/2); so W = Rz(+pi/2) * pelvis.
 W_FROM_PELVIS = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 TOL = 1e-12
@@ -90,8 +94,10 @@ def test_fk_matches_pinocchio_over_random_configurations(leg_dh_bin, tmp_path, s
     ours = run_fk(leg_dh_bin, lines, "--config", str(cfg))
     assert len(ours) == SAMPLES
     compare(ours, pinocchio_frames(urdf, anat))
-    # The same poses as raw DH variables, mapped with docs/model.md §4's q = q0 + S * anat.
-    dh_lines = [" ".join(repr(float(v)) for v in Q0 + S * row) for row in anat]
+    # The same poses as raw DH variables of the side's table, mapped with docs/model.md
+    # §4's q = q0 + S * anat.
+    q0, sign = (Q0, S) if side == "right" else (Q0_LEFT, S_LEFT)
+    dh_lines = [" ".join(repr(float(v)) for v in q0 + sign * row) for row in anat]
     compare(run_fk(leg_dh_bin, dh_lines, "--config", str(cfg), "--dh"), pinocchio_frames(urdf, anat))
 
 

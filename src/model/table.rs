@@ -1,0 +1,348 @@
+//! The leg as one DH table per side (docs/model.md §3, §4): every row holds its link's
+//! kind and fixed parameters, the anatomical mapping `q = q0 + S·anat`, the canonical
+//! joint name and the default limits. FK, the Jacobian, the joint kinds and names, the
+//! URDF and the measurement's side handling all read from here.
+//!
+//! The right leg is [`RIGHT`]. The left leg is its image through the sagittal plane
+//! (x → −x in W), and that image of a standard DH link is again one:
+//! `M·A(θ, d, a, α)·M = A(−θ, d, −a, α)` with `M = diag(−1, 1, 1)` (docs/model.md §3.3).
+//! So [`LegTable::mirrored`] negates θ (for a revolute row: q0 and S) and a, and the left
+//! chain is computed as its own table, never by mirroring the right one's result.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use nalgebra::Vector3;
+
+use super::dh::JointKind;
+use super::joints::{Anatomical, DhVariables, JOINT_COUNT};
+use super::leg::Side;
+
+/// The CT length a row's d is, if any (the femur for link 4, the tibia for link 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Segment {
+    Femur,
+    Tibia,
+}
+
+/// The default anatomical range of a joint (rad or m) and the bound no configured limit
+/// may pass (a revolute joint within a half turn, a translation within a few
+/// centimetres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DefaultLimit {
+    pub lower: f64,
+    pub upper: f64,
+    pub bound: f64,
+    /// Where the range comes from.
+    pub note: &'static str,
+}
+
+/// One link of the chain and the joint that drives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    /// The canonical joint name.
+    pub name: &'static str,
+    pub kind: JointKind,
+    /// θ of a prismatic link (a revolute link's θ is its variable).
+    pub theta: f64,
+    /// d of a revolute link besides its segment length (a prismatic link's d is its
+    /// variable).
+    pub d: f64,
+    /// The CT length added to d.
+    pub segment: Option<Segment>,
+    pub a: f64,
+    pub alpha: f64,
+    /// The DH variable of the straight leg.
+    pub q0: f64,
+    /// The sign of the anatomical sense along the link's z axis: `q = q0 + S·anat`.
+    pub sign: f64,
+    pub limit: DefaultLimit,
+}
+
+/// The ten rows of one side, in DH order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegTable {
+    pub side: Side,
+    pub rows: [Row; JOINT_COUNT],
+}
+
+const fn deg(x: f64) -> f64 {
+    x * PI / 180.0
+}
+
+const fn revolute(
+    name: &'static str,
+    d: f64,
+    segment: Option<Segment>,
+    alpha: f64,
+    q0: f64,
+    sign: f64,
+    limit_deg: (f64, f64, &'static str),
+) -> Row {
+    Row {
+        name,
+        kind: JointKind::Revolute,
+        theta: 0.0,
+        d,
+        segment,
+        a: 0.0,
+        alpha,
+        q0,
+        sign,
+        limit: DefaultLimit {
+            lower: deg(limit_deg.0),
+            upper: deg(limit_deg.1),
+            bound: PI,
+            note: limit_deg.2,
+        },
+    }
+}
+
+const fn prismatic(name: &'static str, theta: f64, alpha: f64, limit: DefaultLimit) -> Row {
+    Row {
+        name,
+        kind: JointKind::Prismatic,
+        theta,
+        d: 0.0,
+        segment: None,
+        a: 0.0,
+        alpha,
+        q0: 0.0,
+        sign: 1.0,
+        limit,
+    }
+}
+
+const fn metres(lower: f64, upper: f64, bound: f64, note: &'static str) -> DefaultLimit {
+    DefaultLimit {
+        lower,
+        upper,
+        bound,
+        note,
+    }
+}
+
+const H: f64 = FRAC_PI_2;
+
+/// The right leg (docs/model.md §3.1, §4).
+pub const RIGHT: LegTable = LegTable {
+    side: Side::Right,
+    rows: [
+        prismatic(
+            "body_align",
+            H,
+            H,
+            metres(
+                -0.05,
+                0.05,
+                0.2,
+                "superior shift of the whole leg (set-up offset)",
+            ),
+        ),
+        revolute(
+            "hip_flexion",
+            0.0,
+            None,
+            H,
+            H,
+            1.0,
+            (-20.0, 120.0, "-20 deg (extension) .. 120 deg; AAOS norms"),
+        ),
+        revolute(
+            "hip_adduction",
+            0.0,
+            None,
+            -H,
+            H,
+            1.0,
+            (-45.0, 30.0, "-45 deg (abduction) .. 30 deg; AAOS norms"),
+        ),
+        revolute(
+            "hip_rotation",
+            0.0,
+            Some(Segment::Femur),
+            -H,
+            H,
+            -1.0,
+            (-45.0, 40.0, "-45 deg (external) .. 40 deg (internal)"),
+        ),
+        revolute(
+            "knee_flexion",
+            0.0,
+            None,
+            -H,
+            H,
+            1.0,
+            (
+                -5.0,
+                140.0,
+                "-5 deg (hyperextension) .. 140 deg; 120 deg typical passive",
+            ),
+        ),
+        prismatic(
+            "knee_sliding",
+            0.0,
+            0.0,
+            metres(
+                -0.021,
+                0.021,
+                0.05,
+                "anterior tibial translation; paper max 21 mm",
+            ),
+        ),
+        revolute(
+            "knee_varus",
+            0.0,
+            None,
+            H,
+            0.0,
+            1.0,
+            (
+                -8.0,
+                8.0,
+                "+-8 deg; ~0 below 10 deg flexion (anatomy, not a rule)",
+            ),
+        ),
+        prismatic(
+            "knee_medial",
+            -H,
+            H,
+            metres(
+                -0.002,
+                0.002,
+                0.05,
+                "medial tibial translation; magnitude assumed",
+            ),
+        ),
+        prismatic(
+            "knee_gap",
+            0.0,
+            0.0,
+            metres(0.0, 0.003, 0.05, "distraction; magnitude approximate"),
+        ),
+        revolute(
+            "knee_rotation",
+            0.0,
+            Some(Segment::Tibia),
+            0.0,
+            -H,
+            -1.0,
+            (-35.0, 30.0, "-35 deg (external) .. 30 deg (internal)"),
+        ),
+    ],
+};
+
+/// The left leg: [`RIGHT`] through the mirror rule.
+pub const LEFT: LegTable = RIGHT.mirrored();
+
+impl LegTable {
+    pub const fn of(side: Side) -> &'static LegTable {
+        match side {
+            Side::Right => &RIGHT,
+            Side::Left => &LEFT,
+        }
+    }
+
+    /// The other side's table: `M·A(θ, d, a, α)·M = A(−θ, d, −a, α)` for every row. A
+    /// revolute row's θ is `q0 + S·anat`, so its q0 and S change sign; a prismatic row's
+    /// fixed θ does. Names and anatomical limits are the same on both sides.
+    pub const fn mirrored(&self) -> LegTable {
+        let mut rows = self.rows;
+        let mut i = 0;
+        while i < JOINT_COUNT {
+            let r = &mut rows[i];
+            r.a = -r.a;
+            match r.kind {
+                JointKind::Revolute => {
+                    r.q0 = -r.q0;
+                    r.sign = -r.sign;
+                }
+                JointKind::Prismatic => r.theta = -r.theta,
+            }
+            i += 1;
+        }
+        LegTable {
+            side: match self.side {
+                Side::Right => Side::Left,
+                Side::Left => Side::Right,
+            },
+            rows,
+        }
+    }
+
+    /// `q = q0 + S ⊙ anat`.
+    #[inline]
+    pub fn to_dh(&self, anat: &Anatomical) -> DhVariables {
+        DhVariables(std::array::from_fn(|i| {
+            self.rows[i].q0 + self.rows[i].sign * anat.0[i]
+        }))
+    }
+
+    /// `anat = S ⊙ (q − q0)` (S is its own inverse).
+    #[inline]
+    pub fn to_anatomical(&self, q: &DhVariables) -> Anatomical {
+        Anatomical(std::array::from_fn(|i| {
+            self.rows[i].sign * (q.0[i] - self.rows[i].q0)
+        }))
+    }
+
+    /// The straight leg's DH vector q0.
+    pub fn straight(&self) -> DhVariables {
+        DhVariables(std::array::from_fn(|i| self.rows[i].q0))
+    }
+
+    /// A vector in W of this side as the right leg's formulas see it: the identity for
+    /// the right leg, the sagittal mirror (x → −x) for the left. The angle extraction
+    /// (docs/model.md §6) is written for a right leg.
+    #[inline]
+    pub fn as_right(&self, v: Vector3<f64>) -> Vector3<f64> {
+        match self.side {
+            Side::Right => v,
+            Side::Left => Vector3::new(-v.x, v.y, v.z),
+        }
+    }
+}
+
+/// The canonical joint names in DH order, from the table.
+pub const fn names() -> [&'static str; JOINT_COUNT] {
+    let mut out = [""; JOINT_COUNT];
+    let mut i = 0;
+    while i < JOINT_COUNT {
+        out[i] = RIGHT.rows[i].name;
+        i += 1;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mirroring_twice_is_the_identity_and_keeps_names_and_limits() {
+        assert_eq!(LEFT.mirrored(), RIGHT);
+        for (r, l) in RIGHT.rows.iter().zip(LEFT.rows.iter()) {
+            assert_eq!(
+                (r.name, r.kind, r.limit, r.d, r.alpha),
+                (l.name, l.kind, l.limit, l.d, l.alpha)
+            );
+        }
+    }
+
+    #[test]
+    fn straight_leg_maps_to_q0_and_back_on_both_sides() {
+        for t in [&RIGHT, &LEFT] {
+            assert_eq!(t.to_dh(&Anatomical::STRAIGHT), t.straight());
+            let anat = Anatomical([0.01, 0.2, -0.1, 0.3, 1.0, 0.004, 0.05, -0.001, 0.002, -0.2]);
+            let back = t.to_anatomical(&t.to_dh(&anat));
+            for i in 0..JOINT_COUNT {
+                assert!((back.0[i] - anat.0[i]).abs() < 1e-15);
+            }
+        }
+        // Hip internal rotation of +0.3 rad lowers the right leg's q4 from π/2 (S4 = −1)
+        // and raises the left leg's from −π/2.
+        let mut a = Anatomical::STRAIGHT;
+        a.0[3] = 0.3;
+        assert!((RIGHT.to_dh(&a).0[3] - (H - 0.3)).abs() < 1e-15);
+        assert!((LEFT.to_dh(&a).0[3] - (-H + 0.3)).abs() < 1e-15);
+    }
+}
