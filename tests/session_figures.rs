@@ -69,13 +69,3 @@ fn synthetic_session_reproduces_the_papers_figures() {
     assert_eq!(lines.count(), 4800);
     std::fs::remove_dir_all(&dir).ok();
 }
-
-#[test]
-fn simulator_ground_truth_uses_the_canonical_joint_names() {
-    // The simulator keeps its own copy (it must not use the model's code); the names
-    // on its ground-truth topic must still be the ones every other tool reads.
-    assert_eq!(
-        leg_dh::sim::geometry::JOINT_NAMES,
-        leg_dh::model::JOINT_NAMES
-    );
-}

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use leg_dh::bag::{read_topic, read_tracking, topics, JointState, PointStamped};
 use leg_dh::config::LegConfig;
-use leg_dh::sim::geometry::{leg_pose, JOINT_NAMES};
+use leg_dh::sim::geometry::leg_pose;
 use leg_dh::sim::motion::{true_sliding, LOCKED_BELOW};
 use leg_dh::sim::{
     config_path, simulate, Session, SimError, SimOptions, FOOT_TOPIC, JOINT_STATES_TOPIC,
@@ -268,11 +268,6 @@ fn bad_options_are_refused_by_name() {
         Err(SimError::InvalidOption { name: "out", .. })
     ));
     std::fs::remove_dir_all(dir).unwrap();
-}
-
-#[test]
-fn sim_joint_names_are_the_canonical_ones() {
-    assert_eq!(JOINT_NAMES, leg_dh::model::JOINT_NAMES);
 }
 
 /// `cargo test --release --test sim_session -- --ignored --nocapture`: the default

@@ -5,20 +5,6 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-/// Anatomical joint values, in the canonical order (rad or m, 0 = straight leg).
-pub const JOINT_NAMES: [&str; 10] = [
-    "body_align",
-    "hip_flexion",
-    "hip_adduction",
-    "hip_rotation",
-    "knee_flexion",
-    "knee_sliding",
-    "knee_varus",
-    "knee_medial",
-    "knee_gap",
-    "knee_rotation",
-];
-
 pub fn rx(a: f64) -> Rotation3<f64> {
     let (s, c) = libm::sincos(a);
     Rotation3::from_matrix_unchecked(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c))

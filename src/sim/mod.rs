@@ -2,9 +2,10 @@
 //! manoeuvres, tracked by three rigid bodies with marker noise, calibrated with a fixed
 //! CT error, written as a ROS 2 MCAP bag plus its parameter file.
 //!
-//! The leg is built from elementary rotations ([`geometry`]), never from
-//! [`crate::model`], so measuring a simulated session checks the model rather than
-//! echoing it. Only [`crate::config`] (data) and [`crate::bag`] are used.
+//! The leg is built from elementary rotations ([`geometry`]), never from the kinematics
+//! of [`crate::model`] (only its canonical joint names are shared), so measuring a
+//! simulated session checks the model rather than echoing it. Otherwise only
+//! [`crate::config`] (data) and [`crate::bag`] are used.
 //!
 //! Frames: the tracking frame (`frame_id` [`TRACKING_FRAME`]) is the fixed world of the
 //! camera. The model frame W (hip centre; x lateral, y anterior, z superior) moves a
@@ -33,8 +34,9 @@ use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use crate::bag::{BagError, BagWriter, Header, JointState, PointStamped, PoseStamped};
 use crate::config::LegConfig;
 use crate::measure::Calibration;
+use crate::model::JOINT_NAMES;
 use crate::msgs::Point;
-use geometry::{leg_pose, LegPose, JOINT_NAMES};
+use geometry::{leg_pose, LegPose};
 use motion::{FlexionCurve, Knee, Motion};
 use random::Random;
 
@@ -349,7 +351,7 @@ fn canonical(q: UnitQuaternion<f64>) -> UnitQuaternion<f64> {
 /// The exact state of the leg at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Truth {
-    /// Anatomical joint values, canonical order ([`geometry::JOINT_NAMES`]).
+    /// Anatomical joint values, canonical order ([`crate::model::JOINT_NAMES`]).
     pub joints: [f64; 10],
     /// The leg in W.
     pub leg: LegPose,
