@@ -34,6 +34,16 @@ enum Command {
         #[arg(long)]
         procedure: Option<String>,
     },
+    /// The configured knee coupling curves at given knee flexions (rad): CSV
+    /// knee_flexion,knee_sliding,knee_medial,knee_gap (metres), one row per value.
+    Coupling {
+        /// ROS 2 parameter file; default: the built-in patient.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Comma-separated flexions; default: one per stdin line.
+        #[arg(long, value_name = "A,B,...", allow_hyphen_values = true)]
+        flexion: Option<String>,
+    },
     /// Replay a bag's tracking topics through the measurement: errors.csv, summary.json
     /// and the paper's figures 7, 11 and 12 (SVG) in DIR.
     Replay {
@@ -221,6 +231,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let stdin = std::io::stdin().lock();
             let stdout = std::io::BufWriter::new(Stdout::new());
             leg_dh::cli::fk::run(&config, procedure.as_deref(), dh, stdin, stdout)?;
+        }
+        Command::Coupling { config, flexion } => {
+            let config = load_config(config.as_ref())?;
+            let stdin = std::io::stdin().lock();
+            let stdout = std::io::BufWriter::new(Stdout::new());
+            let counts = leg_dh::cli::coupling::run(
+                &config,
+                flexion.as_deref(),
+                stdin,
+                stdout,
+                std::io::stderr().lock(),
+            )?;
+            if counts.rejected > 0 {
+                anyhow::bail!(
+                    "{} of {} flexion values rejected (each named above)",
+                    counts.rejected,
+                    counts.rejected + counts.evaluated
+                );
+            }
         }
         Command::Replay {
             bag,

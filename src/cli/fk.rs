@@ -64,14 +64,17 @@ pub const MAX_LINE_BYTES: usize = 64 * 1024;
 
 /// One line of input: its bytes, or that it was longer than [`MAX_LINE_BYTES`] (its
 /// bytes were read past, not kept).
-enum Line {
+pub(crate) enum Line {
     Bytes,
     TooLong,
 }
 
 /// Reads the next line into `buf` (without the newline), keeping at most
 /// [`MAX_LINE_BYTES`]. `None` at the end of the input.
-fn next_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Option<Line>> {
+pub(crate) fn next_line(
+    input: &mut impl BufRead,
+    buf: &mut Vec<u8>,
+) -> std::io::Result<Option<Line>> {
     buf.clear();
     let (mut any, mut too_long) = (false, false);
     loop {

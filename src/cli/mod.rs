@@ -1,6 +1,7 @@
 //! The command-line front ends over the library (the binary only parses arguments).
 
 pub mod calibrate;
+pub mod coupling;
 pub mod fk;
 pub mod node;
 pub mod output;
