@@ -421,3 +421,29 @@ fn deeply_nested_and_oversized_configs_are_refused_naming_the_limit() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_missing_file_is_one_line_that_states_the_os_reason_once() {
+    for args in [
+        &["fk", "--config", "/nonexistent/leg.yaml"][..],
+        &[
+            "replay",
+            "/nonexistent/session.mcap",
+            "--out",
+            "/nonexistent/out",
+        ][..],
+    ] {
+        let out = leg_dh(args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("Error: ")).collect();
+        assert_eq!(lines.len(), 1, "{args:?}: {err}");
+        assert_eq!(
+            lines[0].matches("No such file or directory").count(),
+            1,
+            "{}",
+            lines[0]
+        );
+        assert!(lines[0].contains("/nonexistent/"), "{}", lines[0]);
+    }
+}

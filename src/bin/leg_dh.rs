@@ -214,10 +214,28 @@ fn main() -> std::process::ExitCode {
             // A closed stderr cannot be reported anywhere, and must not panic.
             // One line: the error and its causes joined by ": ", so a log or a test
             // harness sees what is wrong without a multi-line report.
-            let _ = writeln!(std::io::stderr(), "Error: {e:#}");
+            let _ = writeln!(std::io::stderr(), "Error: {}", one_line(&e));
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, `a: b: c`, leaving out a cause that its parent's
+/// message already states (the library's errors carry their source in their text, so
+/// `{:#}` would print it twice).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
