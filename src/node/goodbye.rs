@@ -88,7 +88,8 @@ pub fn destinations(domain: u16, own_participant_id: u16) -> Vec<SocketAddrV4> {
 /// Sends the farewell; best effort (a peer that misses it waits for the lease).
 pub fn send(domain: u16, own_participant_id: u16, participant_guid: [u8; 16]) {
     let msg = participant_dispose(participant_guid);
-    let socket = match UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)) {
+    // Any local address and port: the OS picks the interface for each destination.
+    let socket = match UdpSocket::bind((Ipv4Addr::from([0, 0, 0, 0]), 0)) {
         Ok(s) => s,
         Err(e) => {
             tracing::debug!("participant farewell not sent: {e}");
