@@ -7,7 +7,6 @@ use std::pin::pin;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use ros2_client::dds::rustdds::Topic;
 use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability, WhenFull};
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
@@ -184,10 +183,7 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
 }
 
 struct Outputs {
-    foot_target: Publisher<PoseStamped>,
-    /// What a replacement foot-target writer is made from.
-    target_topic: Topic,
-    target_qos: QosProfile,
+    foot_target: TargetWriter,
     /// The foot-target writer was just replaced: targets wait until a subscriber has
     /// matched it, since a sample written before that reaches nobody yet would become the
     /// step limit's reference.
@@ -273,13 +269,89 @@ fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(),
     }
 }
 
-/// A new foot-target writer in place of one whose send window stayed full for `after`.
-/// The old one is deleted (its subscribers see it go, and the new one match); whatever it
-/// still held unacknowledged is given up, as a keep-last writer would.
-fn replace_target_writer(node: &mut Node, out: &mut Outputs, resets: u64, after: Duration) {
-    match node.create_publisher(&out.target_topic, Some(out.target_qos.clone())) {
-        Ok(p) => {
-            out.foot_target = p;
+/// The foot-target writer, alone in a DDS participant of its own.
+///
+/// A deleted RustDDS 0.15 writer is never unmatched by a Fast DDS reader (its SEDP
+/// dispose carries no `PID_KEY_HASH`, see src/node/goodbye.rs), and a reader wedged on a
+/// writer's repairs stays wedged for every later writer of that topic while the old one
+/// is still matched (tests/harness/test_node_flood_wedge.py). A participant, however, can
+/// be dropped with a farewell that Fast DDS understands, and its writer goes with it; so a
+/// wedged writer is replaced together with its participant.
+struct TargetWriter {
+    publisher: Publisher<PoseStamped>,
+    /// Serves the discovery events `get_subscription_count` is answered from.
+    node: Node,
+    context: Context,
+    domain: u16,
+}
+
+impl TargetWriter {
+    fn new(domain: u16, id: &NodeId, topic: &str, qos: &QosProfile) -> Result<Self, NodeError> {
+        let context =
+            Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
+                .map_err(ros("creating the foot-target participant"))?;
+        let name = NodeName::new(&id.namespace, &format!("{}_foot_target", id.name))
+            .map_err(ros("foot-target node name"))?;
+        let options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
+        let mut node = context
+            .new_node(name, options)
+            .map_err(ros("creating the foot-target node"))?;
+        let name = Name::parse(topic).map_err(ros("topic name"))?;
+        let topic = node
+            .create_topic(&name, type_name::<PoseStamped>(), qos)
+            .map_err(ros("creating a topic"))?;
+        let publisher = node
+            .create_publisher(&topic, Some(qos.clone()))
+            .map_err(ros("publisher"))?;
+        let spinner = node.spinner().map_err(ros("spinner"))?;
+        tokio::spawn(spinner.spin());
+        Ok(Self {
+            publisher,
+            node,
+            context,
+            domain,
+        })
+    }
+
+    fn subscription_count(&self) -> usize {
+        self.publisher.get_subscription_count(&self.node)
+    }
+
+    /// Deletes the writer and its participant, then says farewell (as at shutdown).
+    fn close(self) {
+        use ros2_client::dds::rustdds::RTPSEntity;
+        let Self {
+            publisher,
+            node,
+            context,
+            domain,
+        } = self;
+        node.stop_spinner();
+        let participant = context.domain_participant();
+        let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
+        drop(participant);
+        drop(publisher);
+        drop(node);
+        drop(context);
+        super::goodbye::send(domain, participant_id, guid);
+    }
+}
+
+/// A new foot-target writer (in a new participant) in place of one whose send window
+/// stayed full for `after`. Whatever the old one still held unacknowledged is given up, as
+/// a keep-last writer would.
+fn replace_target_writer(
+    node: &Node,
+    out: &mut Outputs,
+    (id, topic, qos): (&NodeId, &str, &QosProfile),
+    resets: u64,
+    after: Duration,
+) {
+    match TargetWriter::new(out.foot_target.domain, id, topic, qos) {
+        Ok(w) => {
+            std::mem::replace(&mut out.foot_target, w).close();
             out.target_writer_new = true;
             let why = format!(
                 "foot_target: send window full for {:.1} s (a subscriber acknowledges nothing); \
@@ -289,7 +361,7 @@ fn replace_target_writer(node: &mut Node, out: &mut Outputs, resets: u64, after:
             tracing::warn!("{why}");
             rosout!(*node, ros2_client::ros2::LogLevel::Warn, "{}", why);
         }
-        Err(e) => tracing::error!("foot_target: the writer could not be replaced: {e:?}"),
+        Err(e) => tracing::error!("foot_target: the writer could not be replaced: {e}"),
     }
 }
 
@@ -523,7 +595,6 @@ async fn run_async(
     let pelvis_topic = topic!(PoseStamped, &n.pelvis, tracking_qos);
     let femur_topic = topic!(PoseStamped, &n.femur, tracking_qos);
     let tibia_topic = topic!(PoseStamped, &n.tibia, tracking_qos);
-    let target_topic = topic!(PoseStamped, &n.foot_target, target_qos);
     let error_topic = topic!(ModelError, &n.model_error, measure_qos);
     let joints_topic = topic!(JointState, &n.joint_states, measure_qos);
     let urdf_topic = topic!(StringMsg, &n.robot_description, latched_qos);
@@ -548,11 +619,7 @@ async fn run_async(
         .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
         .map_err(ros("subscription"))?;
     let mut out = Outputs {
-        foot_target: node
-            .create_publisher(&target_topic, Some(target_qos.clone()))
-            .map_err(ros("publisher"))?,
-        target_topic,
-        target_qos,
+        foot_target: TargetWriter::new(domain, &id, &n.foot_target, &target_qos)?,
         target_writer_new: false,
         model_error: node
             .create_publisher(&error_topic, Some(measure_qos.clone()))
@@ -648,18 +715,23 @@ async fn run_async(
 
         let on_target =
             |node: &mut Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
-                let r =
-                    if out.target_writer_new && out.foot_target.get_subscription_count(node) == 0 {
-                        Err("no subscriber has matched the new writer yet".to_owned())
-                    } else {
-                        out.target_writer_new = false;
-                        send(&out.foot_target, target)
-                    };
+                let r = if out.target_writer_new && out.foot_target.subscription_count() == 0 {
+                    Err("no subscriber has matched the new writer yet".to_owned())
+                } else {
+                    out.target_writer_new = false;
+                    send(&out.foot_target.publisher, target)
+                };
                 core.target_sent(r.is_ok());
                 let mut changed = logged(Some(node), &mut core.commands.targets, "foot_target", r);
                 let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
                 if core.commands.targets.reset_due(Instant::now(), after) {
-                    replace_target_writer(node, out, core.commands.targets.resets, after);
+                    replace_target_writer(
+                        node,
+                        out,
+                        (&id, &n.foot_target, &target_qos),
+                        core.commands.targets.resets,
+                        after,
+                    );
                     changed = true;
                 }
                 if changed {
@@ -876,7 +948,8 @@ async fn run_async(
     drop(participant);
     drop(servers);
     drop(apply_server);
-    drop(out);
+    let Outputs { foot_target, .. } = out;
+    foot_target.close();
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
     drop(node);
     drop(context);
