@@ -802,6 +802,8 @@ async fn run_async(
 
         loop {
             let mut applied = None;
+            // A tracked pose, whichever body: handled after the select, in one place.
+            let mut pose = None;
             tokio::select! {
                 _ = sigint.recv() => { tracing::info!("SIGINT: shutting down"); break; }
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
@@ -819,30 +821,9 @@ async fn run_async(
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(1), &n.states, &e),
                 },
-                Some(r) = pelvis.next() => match r {
-                    Ok((msg, _)) => {
-                        on_pose(&node, &mut core, &out, Body::Pelvis, msg);
-                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
-                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
-                    }
-                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Pelvis), &n.pelvis, &e),
-                },
-                Some(r) = femur.next() => match r {
-                    Ok((msg, _)) => {
-                        on_pose(&node, &mut core, &out, Body::Femur, msg);
-                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
-                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
-                    }
-                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Femur), &n.femur, &e),
-                },
-                Some(r) = tibia.next() => match r {
-                    Ok((msg, _)) => {
-                        on_pose(&node, &mut core, &out, Body::Tibia, msg);
-                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
-                        staleness.as_mut().reset(check_staleness(&node, &out, &mut core));
-                    }
-                    Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Pose(Body::Tibia), &n.tibia, &e),
-                },
+                Some(r) = pelvis.next() => pose = Some((Body::Pelvis, r)),
+                Some(r) = femur.next() => pose = Some((Body::Femur, r)),
+                Some(r) = tibia.next() => pose = Some((Body::Tibia, r)),
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
                 _ = learn_timer.tick() => if let Some(msg) = core.learn_tick() {
@@ -917,6 +898,29 @@ async fn run_async(
                     applied = a;
                     logged_response("set_parameters_atomically", servers.atomic.async_send_response(id, rcl::SetParametersAtomicallyResponse { result }).await);
                 },
+            }
+            if let Some((body, r)) = pose {
+                match r {
+                    Ok((msg, _)) => {
+                        on_pose(&node, &mut core, &out, body, msg);
+                        log_tracking_faults(&node, &out, &mut core, &mut throttles);
+                        staleness
+                            .as_mut()
+                            .reset(check_staleness(&node, &out, &mut core));
+                    }
+                    Err(e) => {
+                        let topic = [&n.pelvis, &n.femur, &n.tibia][body as usize];
+                        on_read_error(
+                            &node,
+                            &out,
+                            &mut core,
+                            &mut throttles,
+                            Input::Pose(body),
+                            topic,
+                            &e,
+                        );
+                    }
+                }
             }
             if let Some(a) = applied {
                 let old_period = period(core.settings());
