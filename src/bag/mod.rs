@@ -4,6 +4,7 @@
 
 mod error;
 pub mod read;
+mod records;
 mod tracking;
 mod write;
 

@@ -22,24 +22,30 @@
 //! lie inside the data section and decompress at most [`MAX_COMPRESSION_RATIO`] times its
 //! compressed size; no read request goes past the end of the file; and no record may be
 //! longer than the largest chunk the summary indexes (compressed or not) or the summary
-//! itself (the file's length when it has no chunk index). So beyond the decoded messages,
-//! reading a file takes at most about 4x its largest chunk (its compressed bytes buffered
-//! twice over while read, and one decompressed copy) plus a 1 MiB read buffer; a damaged
-//! chunk size or record length is refused as [`BagError::Corrupt`] rather than allocated.
+//! itself (the file's length when it has no chunk index); and every string a record
+//! declares must fit in the record before it is parsed (`super::records`). So beyond the
+//! decoded messages, reading a file takes at most about 4x its largest chunk (its
+//! compressed bytes buffered twice over while read, and one decompressed copy) plus a
+//! 1 MiB read buffer and the summary; a damaged chunk size, record length or string length
+//! is refused as [`BagError::Corrupt`] rather than allocated.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek};
 use std::path::{Path, PathBuf};
 
-use mcap::read::Summary;
+use std::borrow::Cow;
+
+use mcap::read::{ChannelAccumulator, Summary};
+use mcap::records::Record;
 use mcap::sans_io::{
-    LinearReaderOptions, MessageReadEvent, MessageReader, SummaryReadEvent, SummaryReader,
+    LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader,
     SummaryReaderOptions,
 };
 use mcap::{Channel, McapError};
 
 use super::error::BagError;
+use super::records::check_lengths;
 use crate::msgs::{from_cdr, RosMessage};
 
 /// One topic of a bag, as its summary (or its messages) describe it.
@@ -295,17 +301,14 @@ fn check_summary(file: &mut File, len: u64) -> Result<Option<u64>, SummaryFault>
              summary (bytes {summary_start} to {footer_start})"
         )));
     }
+    // The summary's bytes, which lie inside the file (checked above), in memory: the CRC
+    // and then every record's strings are checked before the summary reader parses them.
+    let mut summary = vec![0u8; usize::try_from(footer_start - summary_start).unwrap_or(0)];
+    file.seek(SeekFrom::Start(summary_start))?;
+    file.read_exact(&mut summary)?;
     if saved_crc != 0 {
         let mut hasher = crc32fast::Hasher::new();
-        file.seek(SeekFrom::Start(summary_start))?;
-        let mut rest = footer_start - summary_start;
-        let mut buf = vec![0u8; 64 * 1024];
-        while rest > 0 {
-            let n = usize::try_from(rest.min(buf.len() as u64)).unwrap_or(buf.len());
-            file.read_exact(&mut buf[..n])?;
-            hasher.update(&buf[..n]);
-            rest -= n as u64;
-        }
+        hasher.update(&summary);
         hasher.update(&footer[..25]);
         let calculated = hasher.finalize();
         if calculated != saved_crc {
@@ -314,6 +317,28 @@ fn check_summary(file: &mut File, len: u64) -> Result<Option<u64>, SummaryFault>
                 calculated,
             }));
         }
+    }
+    let mut rest = &summary[..];
+    while !rest.is_empty() {
+        let Some(head) = rest.get(..9) else {
+            return Err(SummaryFault::Bad(
+                "the summary ends inside a record header".into(),
+            ));
+        };
+        let mut n = [0u8; 8];
+        n.copy_from_slice(&head[1..9]);
+        let n = u64::from_le_bytes(n);
+        let body = usize::try_from(n)
+            .ok()
+            .and_then(|n| rest.get(9..9usize.checked_add(n)?))
+            .ok_or_else(|| {
+                SummaryFault::Bad(format!(
+                    "a summary record of {n} bytes runs past the summary's end"
+                ))
+            })?;
+        check_lengths(head[0], body)
+            .map_err(|why| SummaryFault::Bad(format!("in the summary, {why}")))?;
+        rest = &rest[9 + body.len()..];
     }
     Ok(Some(footer_start - summary_start))
 }
@@ -576,7 +601,8 @@ fn scan_file<M: RosMessage>(
         .with_record_length_limit(usize::try_from(f.record_limit).unwrap_or(usize::MAX));
     let mut reader = BoundedReader {
         source: BufReader::with_capacity(1 << 20, file),
-        reader: MessageReader::new_with_options(options),
+        reader: LinearReader::new_with_options(options.with_emit_chunks(false)),
+        channels: ChannelAccumulator::default(),
         remaining: f.len,
     };
     // Channel id → wanted slot, decided (and type-checked) at its first message.
@@ -598,6 +624,11 @@ fn scan_file<M: RosMessage>(
                 }
             }
             ReadFault::Mcap(e) => mcap_error(&f.path, "reading messages", e),
+            ReadFault::Record(why) => BagError::Corrupt {
+                path: path(),
+                what: "reading messages".to_owned(),
+                detail: why,
+            },
         })?;
         let channel = &message.channel;
         let slot = match slots.get(&channel.id) {
@@ -650,10 +681,13 @@ fn scan_file<M: RosMessage>(
 
 /// The messages of one file, never asking the file for more than it holds: the reader
 /// allocates each read request before it is filled, so a request past the end of the file
-/// (a damaged length) is cut to what is left, and then reads as the end of the file.
+/// (a damaged length) is cut to what is left, and then reads as the end of the file. Each
+/// record's strings are checked against the record ([`check_lengths`]) before it is
+/// parsed; schemas and channels are kept as `mcap`'s own message reader keeps them.
 struct BoundedReader<R> {
     source: R,
-    reader: MessageReader,
+    reader: LinearReader,
+    channels: ChannelAccumulator<'static>,
     remaining: u64,
 }
 
@@ -661,13 +695,15 @@ enum ReadFault {
     /// Reading the file itself failed.
     File(std::io::Error),
     Mcap(McapError),
+    /// A record whose strings run past it.
+    Record(String),
 }
 
 impl<R: Read> BoundedReader<R> {
     fn next_message(&mut self) -> Option<Result<mcap::Message<'static>, ReadFault>> {
         loop {
             match self.reader.next_event()? {
-                Ok(MessageReadEvent::ReadRequest(need)) => {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
                     let n = usize::try_from(self.remaining).map_or(need, |r| need.min(r));
                     let read = if n == 0 {
                         0
@@ -683,7 +719,39 @@ impl<R: Read> BoundedReader<R> {
                     self.remaining = self.remaining.saturating_sub(read as u64);
                     self.reader.notify_read(read);
                 }
-                Ok(MessageReadEvent::Message(message)) => return Some(Ok(message)),
+                // The summary after the data section repeats the schemas and channels; a
+                // repeat must be identical, which the accumulator checks.
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    if let Err(why) = check_lengths(opcode, data) {
+                        return Some(Err(ReadFault::Record(why)));
+                    }
+                    let added = match mcap::parse_record(opcode, data) {
+                        Err(e) => Err(e),
+                        Ok(Record::Schema { header, data }) => {
+                            self.channels.add_schema_from_slice(header, &data)
+                        }
+                        Ok(Record::Channel(channel)) => self.channels.add_channel(channel),
+                        Ok(Record::Message { header, data }) => {
+                            return Some(match self.channels.get(header.channel_id) {
+                                None => Err(ReadFault::Mcap(McapError::UnknownChannel(
+                                    header.sequence,
+                                    header.channel_id,
+                                ))),
+                                Some(channel) => Ok(mcap::Message {
+                                    channel,
+                                    sequence: header.sequence,
+                                    log_time: header.log_time,
+                                    publish_time: header.publish_time,
+                                    data: Cow::Owned(data.into_owned()),
+                                }),
+                            });
+                        }
+                        Ok(_) => Ok(()),
+                    };
+                    if let Err(e) = added {
+                        return Some(Err(ReadFault::Mcap(e)));
+                    }
+                }
                 Err(e) => return Some(Err(ReadFault::Mcap(e))),
             }
         }
