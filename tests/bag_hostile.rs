@@ -147,8 +147,9 @@ fn crafted_channel(in_summary: bool) -> std::path::PathBuf {
 }
 
 /// The `mcap` crate's parser reserves a string's declared length before reading it, so
-/// these files made `replay` ask for 4 GiB for one topic name: under a 1 GiB address-space
-/// limit it aborted (exit 134). Now each is refused by name before any parsing.
+/// without the check these files make `replay` ask for 4 GiB for one topic name (under a
+/// 1 GiB address-space limit: an abort, exit 134). Each must be refused by name before
+/// any parsing.
 #[test]
 fn a_crafted_4_gib_string_is_refused_not_allocated() {
     for in_summary in [true, false] {
