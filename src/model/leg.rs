@@ -201,8 +201,8 @@ impl Leg {
     /// Pose of `frame` in W, multiplying only the links up to it.
     pub fn frame(&self, q: &DhVariables, frame: Frame) -> IsometryMatrix3<f64> {
         match frame {
-            KNEE_FRAME => self.product::<4>(q),
-            FOOT_FRAME => self.product::<JOINT_COUNT>(q),
+            KNEE_FRAME => self.product::<{ KNEE_FRAME.index() }>(q),
+            FOOT_FRAME => self.product::<{ FOOT_FRAME.index() }>(q),
             Frame(n) => {
                 let mut t = IsometryMatrix3::identity();
                 for (i, link) in self.links.iter().enumerate().take(n) {

@@ -184,10 +184,6 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
 
 struct Outputs {
     foot_target: TargetWriter,
-    /// The foot-target writer was just replaced: targets wait until a subscriber has
-    /// matched it, since a sample written before that reaches nobody yet would become the
-    /// step limit's reference.
-    target_writer_new: bool,
     model_error: Publisher<ModelError>,
     joint_states: Publisher<JointState>,
     robot_description: Publisher<StringMsg>,
@@ -283,6 +279,10 @@ struct TargetWriter {
     node: Node,
     context: Context,
     domain: u16,
+    /// A replacement writer: targets wait until a subscriber has matched it, since a
+    /// sample written before that reaches nobody yet would become the step limit's
+    /// reference.
+    awaiting_match: bool,
 }
 
 impl TargetWriter {
@@ -312,11 +312,18 @@ impl TargetWriter {
             node,
             context,
             domain,
+            awaiting_match: false,
         })
     }
 
-    fn subscription_count(&self) -> usize {
-        self.publisher.get_subscription_count(&self.node)
+    fn send(&mut self, target: PoseStamped) -> Result<(), String> {
+        if self.awaiting_match {
+            if self.publisher.get_subscription_count(&self.node) == 0 {
+                return Err("no subscriber has matched the new writer yet".to_owned());
+            }
+            self.awaiting_match = false;
+        }
+        send(&self.publisher, target)
     }
 
     /// Deletes the writer and its participant, then says farewell (as at shutdown).
@@ -327,6 +334,7 @@ impl TargetWriter {
             node,
             context,
             domain,
+            ..
         } = self;
         node.stop_spinner();
         let participant = context.domain_participant();
@@ -350,9 +358,9 @@ fn replace_target_writer(
     after: Duration,
 ) {
     match TargetWriter::new(out.foot_target.domain, id, topic, qos) {
-        Ok(w) => {
+        Ok(mut w) => {
+            w.awaiting_match = true;
             std::mem::replace(&mut out.foot_target, w).close();
-            out.target_writer_new = true;
             let why = format!(
                 "foot_target: send window full for {:.1} s (a subscriber acknowledges nothing); \
                  replaced the writer ({resets} so far)",
@@ -620,7 +628,6 @@ async fn run_async(
         .map_err(ros("subscription"))?;
     let mut out = Outputs {
         foot_target: TargetWriter::new(domain, &id, &n.foot_target, &target_qos)?,
-        target_writer_new: false,
         model_error: node
             .create_publisher(&error_topic, Some(measure_qos.clone()))
             .map_err(ros("publisher"))?,
@@ -713,31 +720,25 @@ async fn run_async(
             diag: Throttle::new(period(core.settings())),
         };
 
-        let on_target =
-            |node: &mut Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
-                let r = if out.target_writer_new && out.foot_target.subscription_count() == 0 {
-                    Err("no subscriber has matched the new writer yet".to_owned())
-                } else {
-                    out.target_writer_new = false;
-                    send(&out.foot_target.publisher, target)
-                };
-                core.target_sent(r.is_ok());
-                let mut changed = logged(Some(node), &mut core.commands.targets, "foot_target", r);
-                let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
-                if core.commands.targets.reset_due(Instant::now(), after) {
-                    replace_target_writer(
-                        node,
-                        out,
-                        (&id, &n.foot_target, &target_qos),
-                        core.commands.targets.resets,
-                        after,
-                    );
-                    changed = true;
-                }
-                if changed {
-                    out.diagnostics(core.diagnostics(Instant::now()));
-                }
-            };
+        let on_target = |node: &Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
+            let r = out.foot_target.send(target);
+            core.target_sent(r.is_ok());
+            let mut changed = logged(Some(node), &mut core.commands.targets, "foot_target", r);
+            let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
+            if core.commands.targets.reset_due(Instant::now(), after) {
+                replace_target_writer(
+                    node,
+                    out,
+                    (&id, &n.foot_target, &target_qos),
+                    core.commands.targets.resets,
+                    after,
+                );
+                changed = true;
+            }
+            if changed {
+                out.diagnostics(core.diagnostics(Instant::now()));
+            }
+        };
         let on_pose =
             |node: &Node, core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
                 let mut changed = false;
@@ -809,14 +810,14 @@ async fn run_async(
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
-                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
+                        Ok(target) => on_target(&node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_angles", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(0), &n.angles, &e),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
-                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
+                        Ok(target) => on_target(&node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_states", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(1), &n.states, &e),
