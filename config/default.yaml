@@ -71,10 +71,13 @@ leg_dh:
     foot_target_frame: "pelvis"   # The one frame foot targets are published in: 'pelvis' (the URDF root), or the tracker's frame, which needs a fresh pelvis pose for every target
     frame_prefix: ""   # Prepended to the URDF's frame ids on /tf and in foot targets (one per leg when two run)
     publish_tf: true   # Publish the tracked leg on /tf and its fixed joints on /tf_static
-    max_foot_step: 0.02   # Largest foot translation between consecutive published targets (m, [0.0001, 0.1])
-    max_foot_rotation_step: 0.1   # Largest foot rotation between consecutive published targets (rad, [0.001, 0.5])
-    max_foot_speed: 0.5   # Largest foot speed, over arrival time on the node's monotonic clock (m/s, [0.001, 2.0])
-    max_foot_angular_speed: 2.0   # Largest foot angular speed, over arrival time on the node's monotonic clock (rad/s, [0.001, 10.0])
+    max_foot_step: 0.02   # Largest foot translation between consecutive published targets, and the most the held target may move in no time (m, [0.0001, 0.1])
+    max_foot_rotation_step: 0.1   # Largest foot rotation between consecutive published targets, and the most the held target may turn in no time (rad, [0.001, 0.5])
+    max_foot_speed: 0.5   # Largest foot speed: over any interval T within motion_window, the held target moves at most max_foot_step + max_foot_speed * T (arrival time on the node's monotonic clock) (m/s, [0.001, 2.0])
+    max_foot_angular_speed: 2.0   # Largest foot angular speed: over any interval T within motion_window, the held target turns at most max_foot_rotation_step + max_foot_angular_speed * T (rad/s, [0.001, 10.0])
+    motion_window: 1.0   # How far back the speed limits judge every pair of instants of the held target (a target is held from its arrival until the next is published) (s, [0.1, 10.0])
+    command_max_delay: 0.1   # A command arriving this much later than the command stream's commands do (stamp minus arrival, against the stream's least delayed) is stale and refused; after this long with no command the stream starts again (s, [0.005, 2.0])
+    startup_discovery_wait: 2.0   # Discovery at start-up before the node checks the ROS graph for another node of its fully qualified name (and exits if it finds one); no target is published before (s, [0.1, 30.0])
     tracking_timeout: 0.05   # A body whose last pose arrived longer ago than this is stale (s, [0.001, 10.0])
     diagnostics_period: 1.0   # Period of /diagnostics (s, [0.01, 60.0])
     target_liveliness_lease: 1.5   # Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. RustDDS asserts liveliness once a second, so a lease under 1.2 s would report a live node lost (s, [1.2, 60.0])

@@ -184,10 +184,19 @@ proptest! {
     }
 }
 
-fn knee_command(theta: f64) -> leg_dh::msgs::LegJointAngles {
+/// A knee-flexion command, stamped as a controller on our clock stamps one it sends at
+/// `at` (the node judges a stamp against its arrival).
+fn knee_command(theta: f64, at: Instant) -> leg_dh::msgs::LegJointAngles {
+    static EPOCH: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    let epoch = *EPOCH.get_or_init(|| at.checked_sub(Duration::from_secs(1000)).unwrap_or(at));
+    let ns = 1_000_000_000 + at.saturating_duration_since(epoch).as_nanos() as i64;
+    let header = leg_dh::msgs::Header {
+        stamp: leg_dh::msgs::Time::from_nanos(ns),
+        frame_id: String::new(),
+    };
     let mut a = leg_dh::model::Anatomical::STRAIGHT;
     a.set(leg_dh::model::Joint::KneeFlexion, theta);
-    leg_dh::msgs::LegJointAngles::from_anatomical(Default::default(), &a, String::new())
+    leg_dh::msgs::LegJointAngles::from_anatomical(header, &a, String::new())
 }
 
 proptest! {
@@ -218,7 +227,8 @@ proptest! {
         let mut core = leg_dh::node::core::Core::new(settings.clone(), "leg_dh").unwrap();
         let theta = 0.01;
         let knee = settings.config.limits.get(leg_dh::model::Joint::KneeFlexion);
-        let t = core.on_angles(&knee_command(theta), std::time::Instant::now());
+        let now = Instant::now();
+        let t = core.on_angles(&knee_command(theta, now), now);
         if knee.contains(theta) && 2.0 * l10 * (theta / 2.0).sin() <= settings.node.limits.max_foot_step
             && theta <= settings.node.limits.max_foot_rotation_step {
             let t = t.unwrap();
@@ -314,13 +324,15 @@ fn param(name: &str, value: Pv) -> raw::Parameter {
     }
 }
 
-/// A target the core published, as the test knows it by hand.
-#[derive(Clone, Copy)]
+/// A target the core published, as the test knows it by hand, and the ones before it with
+/// the instant each stopped being held.
+#[derive(Clone)]
 struct Published {
     foot: [f64; 3],
     theta: f64,
     at: Instant,
     orientation: UnitQuaternion<f64>,
+    earlier: Vec<([f64; 3], f64, Instant)>,
 }
 
 /// Knee flexion θ alone puts the foot at (−L10·sin θ, 0, −(L4 + L10·cos θ)) in the URDF
@@ -335,9 +347,10 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 /// The rule that must refuse knee flexion θ at `at` after `last`, by hand, in the order
-/// the rules are documented (joint limit, step, rotation, speed, angular speed); `None`
-/// when the command must get a target. With nothing published the limits start from
-/// the straight leg, and no speed is judged.
+/// the rules are documented (joint limit, step and rotation from the held target, then
+/// every earlier target held until T s ago within motion_window: step + speed · T, and
+/// likewise for the turn); `None` when the command must get a target. With nothing
+/// published the limits start from the straight leg, and no speed is judged.
 fn hand_verdict(
     s: &params::Settings,
     last: Option<&Published>,
@@ -360,12 +373,15 @@ fn hand_verdict(
     if angle > l.max_foot_rotation_step {
         return Some("max_foot_rotation_step");
     }
-    if let Some(p) = last {
-        let dt = at.duration_since(p.at).as_secs_f64();
-        if d / dt > l.max_foot_speed {
+    for &(foot, th, until) in last.map_or(&[][..], |p| &p.earlier[..]) {
+        let age = at.duration_since(until).as_secs_f64();
+        if age >= l.motion_window {
+            continue;
+        }
+        if dist(hand_foot(s, theta), foot) > l.max_foot_step + l.max_foot_speed * age {
             return Some("max_foot_speed");
         }
-        if angle / dt > l.max_foot_angular_speed {
+        if (theta - th).abs() > l.max_foot_rotation_step + l.max_foot_angular_speed * age {
             return Some("max_foot_angular_speed");
         }
     }
@@ -384,7 +400,7 @@ fn drive(core: &mut Core, last: &mut Option<Published>, clock: &mut Instant, why
     };
     let s = core.settings().clone();
     let want = hand_verdict(&s, last.as_ref(), theta, *clock);
-    let got = core.on_angles(&knee_command(theta), *clock);
+    let got = core.on_angles(&knee_command(theta, *clock), *clock);
     match (want, got) {
         (None, Ok(t)) => {
             let p = t.pose.position;
@@ -404,11 +420,19 @@ fn drive(core: &mut Core, last: &mut Option<Published>, clock: &mut Instant, why
                 );
             }
             core.target_sent(true);
+            let earlier = match last.take() {
+                Some(mut p) => {
+                    p.earlier.push((p.foot, p.theta, *clock));
+                    p.earlier
+                }
+                None => Vec::new(),
+            };
             *last = Some(Published {
                 foot,
                 theta,
                 at: *clock,
                 orientation: q,
+                earlier,
             });
             true
         }

@@ -8,16 +8,20 @@
 //! [`CommandGate::commit`] records a target only once it went out, so the limits always
 //! start from what a subscriber can have seen.
 
-use std::collections::VecDeque;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
+use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
 
 use crate::config::LegConfig;
 use crate::measure::{Calibration, RigidPose};
 use crate::model::limits::validate;
+
+pub use super::motion_window::angle_between;
 use crate::model::{Anatomical, Joint, JointError, KneeCoupling, Leg};
 use crate::params::MotionLimits;
+
+use super::command_clock::StampError;
+use super::motion_window::{Breach, MotionWindow};
 
 /// Why a command produced no foot target. `field()` names what was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -46,20 +50,22 @@ pub enum Rejection {
         limit: f64,
         from: &'static str,
     },
-    #[error("max_foot_speed: the foot would move at {speed:.6} m/s ({distance:.6} m in {seconds:.6} s of arrival time), more than max_foot_speed {limit} m/s")]
+    #[error("max_foot_speed: the foot would move {distance:.6} m from the target held until {seconds:.6} s before (arrival time), more than max_foot_step + max_foot_speed · {seconds:.6} s = {allowed:.6} m")]
     Speed {
-        speed: f64,
         distance: f64,
         seconds: f64,
-        limit: f64,
+        allowed: f64,
     },
-    #[error("max_foot_angular_speed: the foot would turn at {speed:.6} rad/s ({angle:.6} rad in {seconds:.6} s of arrival time), more than max_foot_angular_speed {limit} rad/s")]
+    #[error("max_foot_angular_speed: the foot would turn {angle:.6} rad from the target held until {seconds:.6} s before (arrival time), more than max_foot_rotation_step + max_foot_angular_speed · {seconds:.6} s = {allowed:.6} rad")]
     AngularSpeed {
-        speed: f64,
         angle: f64,
         seconds: f64,
-        limit: f64,
+        allowed: f64,
     },
+    #[error("motion_window: {} earlier targets still bind the next one (a stream at the speed limit itself); the oldest leaves the window first", super::motion_window::HISTORY)]
+    WindowFull,
+    #[error(transparent)]
+    Stamp(#[from] StampError),
     #[error("foot_target_frame: no foot target in '{frame}': pelvis tracking is stale (no valid pelvis pose within tracking_timeout)")]
     PelvisStale { frame: String },
     #[error("foot_target_frame: no foot target in '{want}': the pelvis poses arrive in '{got}'")]
@@ -80,6 +86,9 @@ impl Rejection {
             Rejection::Rotation { .. } => "max_foot_rotation_step",
             Rejection::Speed { .. } => "max_foot_speed",
             Rejection::AngularSpeed { .. } => "max_foot_angular_speed",
+            Rejection::WindowFull => "motion_window",
+            Rejection::Stamp(StampError::Stale { .. }) => "command_max_delay",
+            Rejection::Stamp(_) => "header.stamp",
             Rejection::PelvisStale { .. } | Rejection::PelvisFrame { .. } => "foot_target_frame",
         }
     }
@@ -110,67 +119,29 @@ pub struct Accepted {
 pub struct Placement {
     /// The published frame from W.
     pub frame_from_w: IsometryMatrix3<f64>,
-    /// The measured foot position in the published frame, if tracking is fresh.
-    pub measured_foot: Option<Vector3<f64>>,
+    /// The measured foot pose in the published frame, if tracking is fresh.
+    pub measured_foot: Option<IsometryMatrix3<f64>>,
 }
-
-/// Speeds are measured from the newest published target at least this old, so one
-/// sample delivered early by the network (two commands in one datagram) does not read
-/// as a burst of speed, while a fast stream is still judged over this window.
-pub const SPEED_WINDOW: Duration = Duration::from_millis(20);
-/// Published targets kept for the speed window: the targets of the last
-/// [`SPEED_WINDOW`] and one older. Beyond this many in one window (over 50,000 a second)
-/// the oldest goes early, so the speed is judged over a shorter, stricter window.
-const HISTORY: usize = 1024;
 
 /// The published targets the limits start from, and the last command as commanded.
 #[derive(Debug, Clone)]
 pub struct CommandGate {
     last: Anatomical,
-    /// (target in the published frame, arrival), oldest first; allocated once.
-    history: VecDeque<(IsometryMatrix3<f64>, Instant)>,
+    window: MotionWindow,
 }
 
 impl Default for CommandGate {
     fn default() -> Self {
         Self {
             last: Anatomical::STRAIGHT,
-            history: VecDeque::with_capacity(HISTORY),
+            window: MotionWindow::new(),
         }
     }
-}
-
-/// The angle of `a⁻¹·b`, from its sine and cosine: `acos` of the trace alone turns
-/// rounding above 1 into NaN for two equal rotations, and loses precision near 0.
-fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
-    let m = a.rotation_to(b).into_inner();
-    let sin = 0.5
-        * Vector3::new(
-            m[(2, 1)] - m[(1, 2)],
-            m[(0, 2)] - m[(2, 0)],
-            m[(1, 0)] - m[(0, 1)],
-        )
-        .norm();
-    let cos = 0.5 * (m.trace() - 1.0);
-    sin.atan2(cos)
 }
 
 impl CommandGate {
     pub fn new() -> Self {
         Self::default()
-    }
-
-    fn newest(&self) -> Option<(IsometryMatrix3<f64>, Instant)> {
-        self.history.back().copied()
-    }
-
-    /// The newest target that arrived at least [`SPEED_WINDOW`] before `now`, else the
-    /// oldest one kept.
-    fn speed_reference(&self, now: Instant) -> Option<(IsometryMatrix3<f64>, Instant)> {
-        let old = self
-            .history
-            .partition_point(|(_, at)| now.saturating_duration_since(*at) >= SPEED_WINDOW);
-        self.history.get(old.saturating_sub(1)).copied()
     }
 
     /// The values a JointState names replace the last published ones; the rest stay.
@@ -202,8 +173,9 @@ impl CommandGate {
     }
 
     /// Checks `anat` for `procedure` ("" = the configured one), places its foot, and
-    /// checks the motion limits from the last published target (else the measured foot,
-    /// position only, else the straight leg). Changes nothing.
+    /// checks the motion limits over every window of published targets (see
+    /// [`MotionWindow`]); the first target is judged against the measured foot pose when
+    /// tracking is fresh, else against the straight leg. Changes nothing.
     pub fn check(
         &self,
         model: &CommandModel,
@@ -225,63 +197,68 @@ impl CommandGate {
             anat
         };
         let target = place.frame_from_w * model.leg.foot_pose(&model.leg.to_dh(&run));
-        let straight = || place.frame_from_w * model.leg.foot_pose(&model.leg.table().straight());
-        let (from, base, base_rotation) = match (self.newest(), place.measured_foot) {
-            (Some((t, _)), _) => (
-                "the last published target",
-                t.translation.vector,
-                Some(t.rotation),
-            ),
-            (None, Some(m)) => ("the measured foot", m, None),
-            (None, None) => {
-                let s = straight();
-                ("the straight leg", s.translation.vector, Some(s.rotation))
-            }
-        };
         let l = &model.limits;
-        let distance = (target.translation.vector - base).norm();
-        // A NaN is refused too.
-        if distance.is_nan() || distance > l.max_foot_step {
-            return Err(Rejection::Step {
-                distance,
-                limit: l.max_foot_step,
-                from,
-            });
-        }
-        if let Some(r) = base_rotation {
-            let angle = angle_between(&r, &target.rotation);
-            if angle.is_nan() || angle > l.max_foot_rotation_step {
-                return Err(Rejection::Rotation {
+        let first = |from: &'static str, base: IsometryMatrix3<f64>| {
+            let (distance, angle) = (
+                (target.translation.vector - base.translation.vector).norm(),
+                angle_between(&base.rotation, &target.rotation),
+            );
+            if distance.is_nan() || distance > l.max_foot_step {
+                Err(Rejection::Step {
+                    distance,
+                    limit: l.max_foot_step,
+                    from,
+                })
+            } else if angle.is_nan() || angle > l.max_foot_rotation_step {
+                Err(Rejection::Rotation {
                     angle,
                     limit: l.max_foot_rotation_step,
                     from,
-                });
+                })
+            } else {
+                Ok(())
             }
-        }
-        if let Some((t, at)) = self.speed_reference(now) {
-            let seconds = now.saturating_duration_since(at).as_secs_f64();
-            let distance = (target.translation.vector - t.translation.vector).norm();
-            let angle = angle_between(&t.rotation, &target.rotation);
-            // Zero elapsed time: any motion is infinitely fast, none is fine.
-            let rate = |x: f64| if x == 0.0 { 0.0 } else { x / seconds };
-            let speed = rate(distance);
-            if speed.is_nan() || speed > l.max_foot_speed {
-                return Err(Rejection::Speed {
-                    speed,
-                    distance,
-                    seconds,
-                    limit: l.max_foot_speed,
-                });
-            }
-            let speed = rate(angle);
-            if speed.is_nan() || speed > l.max_foot_angular_speed {
-                return Err(Rejection::AngularSpeed {
-                    speed,
-                    angle,
-                    seconds,
-                    limit: l.max_foot_angular_speed,
-                });
-            }
+        };
+        if self.window.held().is_some() {
+            let from = "the last published target";
+            self.window
+                .check(&target, now, l, l.window())
+                .map_err(|b| match b {
+                    Breach::Step { distance } => Rejection::Step {
+                        distance,
+                        limit: l.max_foot_step,
+                        from,
+                    },
+                    Breach::Rotation { angle } => Rejection::Rotation {
+                        angle,
+                        limit: l.max_foot_rotation_step,
+                        from,
+                    },
+                    Breach::Speed {
+                        distance,
+                        seconds,
+                        allowed,
+                    } => Rejection::Speed {
+                        distance,
+                        seconds,
+                        allowed,
+                    },
+                    Breach::AngularSpeed {
+                        angle,
+                        seconds,
+                        allowed,
+                    } => Rejection::AngularSpeed {
+                        angle,
+                        seconds,
+                        allowed,
+                    },
+                    Breach::Full => Rejection::WindowFull,
+                })?;
+        } else if let Some(m) = place.measured_foot {
+            first("the measured foot", m)?;
+        } else {
+            let straight = place.frame_from_w * model.leg.foot_pose(&model.leg.table().straight());
+            first("the straight leg", straight)?;
         }
         Ok(Accepted {
             angles: run,
@@ -292,18 +269,10 @@ impl CommandGate {
 
     /// `accepted` was published (its command arrived at `at`): the limits and
     /// JointState merges go on from it.
-    pub fn commit(&mut self, accepted: &Accepted, at: Instant) {
+    pub fn commit(&mut self, model: &CommandModel, accepted: &Accepted, at: Instant) {
         self.last = accepted.commanded;
-        if self.history.len() == HISTORY {
-            self.history.pop_front();
-        }
-        self.history.push_back((accepted.target, at));
-        // An entry older than one that is already a window old is never a reference again.
-        while self.history.len() >= 2
-            && at.saturating_duration_since(self.history[1].1) >= SPEED_WINDOW
-        {
-            self.history.pop_front();
-        }
+        let l = &model.limits;
+        self.window.commit(accepted.target, at, l, l.window());
     }
 }
 
@@ -328,6 +297,8 @@ pub fn tracking_from_w(pelvis: &RigidPose, calibration: &Calibration) -> Isometr
 mod tests {
     use super::*;
     use crate::model::pelvis_from_w;
+    use nalgebra::{Rotation3, Vector3};
+    use std::time::Duration;
 
     /// L10: the foot is this far below the knee.
     const L10: f64 = 0.372;
@@ -338,6 +309,7 @@ mod tests {
             max_foot_rotation_step: 0.1,
             max_foot_speed: 0.5,
             max_foot_angular_speed: 2.0,
+            motion_window: 1.0,
         }
     }
 
@@ -455,7 +427,7 @@ mod tests {
             .check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), t0)
             .unwrap_err();
         assert!(e.to_string().contains("straight leg"), "{e}");
-        g.commit(&a, t0);
+        g.commit(&m, &a, t0);
         let later = t0 + Duration::from_secs(1);
         let b = g
             .check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), later)
@@ -470,7 +442,7 @@ mod tests {
             }
             e => panic!("{e}"),
         }
-        g.commit(&b, later);
+        g.commit(&m, &b, later);
         assert!(g
             .check(
                 &m,
@@ -483,71 +455,105 @@ mod tests {
     }
 
     #[test]
-    fn speed_is_displacement_over_arrival_time() {
+    fn speed_is_judged_from_the_end_of_each_hold() {
         let m = model(0.02);
         let mut g = CommandGate::new();
         let t0 = Instant::now();
-        let a = g.check(&m, Anatomical::STRAIGHT, "", &root(), t0).unwrap();
-        g.commit(&a, t0);
-        // 0.027 rad of knee flexion: a 10.04 mm chord, under the 20 mm step.
-        let step = with(Joint::KneeFlexion, 0.027);
-        let d = chord(0.027);
-        let e = g
-            .check(&m, step, "", &root(), t0 + Duration::from_millis(10))
-            .unwrap_err();
-        match e {
-            Rejection::Speed { speed, seconds, .. } => {
-                assert!((seconds - 0.010).abs() < 1e-9);
-                assert!((speed - d / 0.010).abs() < 1e-6, "{speed}");
-            }
-            e => panic!("{e}"),
-        }
-        assert!(g
-            .check(&m, step, "", &root(), t0 + Duration::from_millis(30))
-            .is_ok());
-    }
-
-    #[test]
-    fn angular_speed_is_rotation_over_arrival_time() {
-        let m = model(0.02);
-        let mut g = CommandGate::new();
-        let t0 = Instant::now();
-        let a = g.check(&m, Anatomical::STRAIGHT, "", &root(), t0).unwrap();
-        g.commit(&a, t0);
-        let turn = with(Joint::HipRotation, 0.05);
-        let e = g
-            .check(&m, turn, "", &root(), t0 + Duration::from_millis(10))
-            .unwrap_err();
-        match e {
-            Rejection::AngularSpeed { speed, .. } => assert!((speed - 5.0).abs() < 1e-6),
-            e => panic!("{e}"),
-        }
-        assert!(g
-            .check(&m, turn, "", &root(), t0 + Duration::from_millis(30))
-            .is_ok());
-    }
-
-    #[test]
-    fn speed_is_judged_over_the_window_not_the_last_gap() {
-        let m = model(0.02);
-        let mut g = CommandGate::new();
-        let t0 = Instant::now();
-        for (k, ms) in [(0.0, 0u64), (0.01, 25)] {
+        let commit = |g: &mut CommandGate, k: f64, at: Instant| {
             let a = g
-                .check(
-                    &m,
-                    with(Joint::KneeFlexion, k),
-                    "",
-                    &root(),
-                    t0 + Duration::from_millis(ms),
-                )
+                .check(&m, with(Joint::KneeFlexion, k), "", &root(), at)
                 .unwrap();
-            g.commit(&a, t0 + Duration::from_millis(ms));
+            g.commit(&m, &a, at);
+        };
+        commit(&mut g, 0.0, t0);
+        // 0.04 rad: a 14.88 mm chord, under the step; the straight leg is held until t1.
+        let t1 = t0 + Duration::from_secs(1);
+        commit(&mut g, 0.04, t1);
+        // 10 ms after t1, 0.08 rad is 14.87 mm from the held target but 29.75 mm from the
+        // straight leg, which may be at most 20 mm + 0.5 m/s · 10 ms = 25 mm away.
+        let at = t1 + Duration::from_millis(10);
+        match g.check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), at) {
+            Err(Rejection::Speed {
+                distance,
+                seconds,
+                allowed,
+            }) => {
+                assert!((distance - chord(0.08)).abs() < 1e-12, "{distance}");
+                assert!((seconds - 0.010).abs() < 1e-9, "{seconds}");
+                assert!((allowed - 0.025).abs() < 1e-9, "{allowed}");
+            }
+            r => panic!("{r:?}"),
         }
-        // 1 ms after the last one, but 26 ms after the first: measured from the first.
-        let at = t0 + Duration::from_millis(26);
-        let ok = g.check(&m, with(Joint::KneeFlexion, 0.02), "", &root(), at);
-        assert!(ok.is_ok(), "{ok:?}: {} m in 26 ms", chord(0.02));
+        // 20 ms after t1 the straight leg allows 30 mm.
+        let at = t1 + Duration::from_millis(20);
+        assert!(g
+            .check(&m, with(Joint::KneeFlexion, 0.08), "", &root(), at)
+            .is_ok());
+    }
+
+    #[test]
+    fn angular_speed_is_judged_from_the_end_of_each_hold() {
+        // At the straight leg hip rotation turns the foot about its own axis: 0.08 rad
+        // turns it 0.08 rad and moves it 0 m.
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        for (r, at) in [(0.0, t0), (0.08, t0 + Duration::from_secs(1))] {
+            let a = g
+                .check(&m, with(Joint::HipRotation, r), "", &root(), at)
+                .unwrap();
+            g.commit(&m, &a, at);
+        }
+        // 0.16 rad is 0.08 rad from the held target, 0.16 from the straight leg held
+        // until 10 ms ago: at most 0.1 + 2 rad/s · 0.01 s = 0.12 rad.
+        let at = t0 + Duration::from_millis(1010);
+        match g.check(&m, with(Joint::HipRotation, 0.16), "", &root(), at) {
+            Err(Rejection::AngularSpeed { angle, allowed, .. }) => {
+                assert!((angle - 0.16).abs() < 1e-12, "{angle}");
+                assert!((allowed - 0.12).abs() < 1e-9, "{allowed}");
+            }
+            r => panic!("{r:?}"),
+        }
+        let at = t0 + Duration::from_millis(1031);
+        assert!(g
+            .check(&m, with(Joint::HipRotation, 0.16), "", &root(), at)
+            .is_ok());
+    }
+
+    #[test]
+    fn a_burst_after_a_pause_moves_one_step_in_all() {
+        // 40 commands 0.1 ms apart after 2 s of holding the straight leg, each 0.027 rad
+        // (10.04 mm) further: the pause earns no credit, so only the first goes out.
+        let m = model(0.02);
+        let mut g = CommandGate::new();
+        let t0 = Instant::now();
+        let a = g.check(&m, Anatomical::STRAIGHT, "", &root(), t0).unwrap();
+        g.commit(&m, &a, t0);
+        let start = t0 + Duration::from_secs(2);
+        let mut sent = Vec::new();
+        for k in 1..=40u32 {
+            let at = start + Duration::from_micros(100 * u64::from(k));
+            let knee = 0.027 * f64::from(k);
+            if let Ok(a) = g.check(&m, with(Joint::KneeFlexion, knee), "", &root(), at) {
+                g.commit(&m, &a, at);
+                sent.push(knee);
+            }
+        }
+        assert_eq!(sent, vec![0.027]);
+        // The window only ever widens by the speed: 40 ms after the last burst command,
+        // 20 mm + 0.5 m/s · 40 ms = 40 mm from the straight leg is allowed.
+        let at = start + Duration::from_millis(4 + 40);
+        let far = 2.0 * (0.038f64 / (2.0 * L10)).asin();
+        assert!((chord(far) - 0.038).abs() < 1e-12);
+        assert!(
+            g.check(&m, with(Joint::KneeFlexion, far), "", &root(), at)
+                .is_err(),
+            "more than a step from the held target"
+        );
+        let a = g
+            .check(&m, with(Joint::KneeFlexion, 0.027 + 0.05), "", &root(), at)
+            .unwrap();
+        g.commit(&m, &a, at);
     }
 
     #[test]
@@ -561,7 +567,7 @@ mod tests {
             a.set(Joint::HipRotation, 0.0005 * k as f64);
             let at = t0 + Duration::from_millis(40 * k);
             let acc = g.check(&m, a, "", &root(), at).unwrap();
-            g.commit(&acc, at);
+            g.commit(&m, &acc, at);
             for j in 1..3 {
                 let again = at + Duration::from_micros(j);
                 let r = g.check(&m, a, "", &root(), again);
@@ -588,7 +594,7 @@ mod tests {
         let a = g
             .check(&m, Anatomical::STRAIGHT, "", &root(), start)
             .unwrap();
-        g.commit(&a, start);
+        g.commit(&m, &a, start);
         let t0 = start + Duration::from_secs(1);
         let mut sent = 0;
         let mut k = 1u32;
@@ -599,27 +605,24 @@ mod tests {
                 k += 1;
                 let r = g.check(&m, with(Joint::KneeFlexion, knee), "", &root(), at);
                 if let Ok(acc) = r {
-                    g.commit(&acc, at);
+                    g.commit(&m, &acc, at);
                     sent += 1;
                 }
             }
         }
         assert_eq!(sent, 1000);
-        assert!(g.history.len() <= 101, "{}", g.history.len());
+        // Each clump's targets are dominated by the next clump's first.
+        assert!(g.window.len() <= 101, "{}", g.window.len());
     }
 
     #[test]
-    fn the_measured_foot_is_the_first_reference() {
+    fn the_measured_foot_pose_is_the_first_reference() {
         let m = model(0.020);
         let g = CommandGate::new();
-        let measured = pelvis_from_w()
-            * m.leg
-                .foot_pose(&m.leg.to_dh(&with(Joint::KneeFlexion, 0.3)))
-                .translation
-                .vector;
+        let measured_at = |a: &Anatomical| pelvis_from_w() * m.leg.foot_pose(&m.leg.to_dh(a));
         let place = Placement {
             frame_from_w: pelvis_from_w(),
-            measured_foot: Some(measured),
+            measured_foot: Some(measured_at(&with(Joint::KneeFlexion, 0.3))),
         };
         let now = Instant::now();
         assert!(g
@@ -627,6 +630,25 @@ mod tests {
             .is_err());
         let e = g.check(&m, with(Joint::KneeFlexion, 0.3 + 0.04), "", &place, now);
         assert!(e.is_ok(), "{e:?}");
+        // A turn of the foot about its own axis with tracking fresh: 0.69 + 0.52 rad of
+        // hip and knee rotation at the straight leg move the foot 0 m and turn it 1.21 rad.
+        let place = Placement {
+            frame_from_w: pelvis_from_w(),
+            measured_foot: Some(measured_at(&Anatomical::STRAIGHT)),
+        };
+        let mut turn = with(Joint::HipRotation, 0.69);
+        turn.set(Joint::KneeRotation, 0.52);
+        let mut m = m;
+        for l in &mut m.config.limits.0 {
+            (l.lower, l.upper) = (-3.0, 3.0);
+        }
+        match g.check(&m, turn, "", &place, now) {
+            Err(Rejection::Rotation { angle, from, .. }) => {
+                assert!((angle - 1.21).abs() < 1e-9, "{angle}");
+                assert_eq!(from, "the measured foot");
+            }
+            r => panic!("{r:?}"),
+        }
     }
 
     #[test]
@@ -643,7 +665,7 @@ mod tests {
                 .get(Joint::HipFlexion),
             0.0
         );
-        g.commit(&a, t0);
+        g.commit(&m, &a, t0);
         let a = g
             .merge_joint_state(&["knee_flexion".into()], &[0.4])
             .unwrap();
@@ -695,17 +717,19 @@ mod tests {
             max_foot_rotation_step: 0.5,
             max_foot_speed: 2.0,
             max_foot_angular_speed: 10.0,
+            motion_window: 1.0,
         };
         let mut g = CommandGate::new();
-        let t = Instant::now();
+        let mut t = Instant::now();
         let mut k = 0.0;
         let mut acc = None;
         while k < 86.6f64.to_radians() {
             k = (k + 0.2f64).min(86.6f64.to_radians());
+            t += Duration::from_secs(1);
             let a = g
                 .check(&m, with(Joint::KneeFlexion, k), "", &root(), t)
                 .unwrap();
-            g.commit(&a, t - Duration::from_secs(1));
+            g.commit(&m, &a, t);
             acc = Some(a);
         }
         assert!((acc.unwrap().angles.get(Joint::KneeSliding) - 0.0145).abs() < 1e-12);
@@ -724,6 +748,7 @@ mod tests {
             max_foot_rotation_step: 1.0,
             max_foot_speed: 100.0,
             max_foot_angular_speed: 100.0,
+            motion_window: 1.0,
         };
         let model = |apply_coupling| CommandModel {
             leg: config.leg().unwrap(),

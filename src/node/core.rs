@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
+use super::command_clock::{CommandClock, Judged};
 use super::commands::{tracking_from_w, Accepted, CommandGate, CommandModel, Placement, Rejection};
 use super::diagnostics::{self, CommandStats, TrackingOutputs};
 use super::learning::Learner;
@@ -50,13 +51,16 @@ pub struct Core {
     /// With `coupling.learn`: what the tracking teaches of this patient.
     learner: Option<Learner>,
     gate: CommandGate,
+    /// The command stream's stamps against their arrivals.
+    clock: CommandClock,
     tracking: TrackingState,
     /// The node's name, which names its diagnostic statuses.
     name: String,
     pub commands: CommandStats,
     pub outputs: TrackingOutputs,
-    /// The last accepted command and its arrival, until its target is sent.
-    pending: Option<(Accepted, Instant)>,
+    /// The last accepted command, its arrival and its judged stamp, until its target is
+    /// sent.
+    pending: Option<(Accepted, Instant, Judged)>,
     samples: Vec<Sample>,
 }
 
@@ -147,6 +151,7 @@ impl Core {
             model,
             measurer,
             gate: CommandGate::new(),
+            clock: CommandClock::new(),
             name: name.to_owned(),
             commands: CommandStats::default(),
             outputs: TrackingOutputs::default(),
@@ -217,26 +222,35 @@ impl Core {
             }
             tracking_from_w(pelvis, &self.settings.config.calibration)
         };
+        // The measured foot's position, and its orientation from the measured angles (the
+        // knee translations turn nothing).
+        let measured_foot = self.tracking.fresh_measured_foot_w(now).map(|(p, angles)| {
+            let m = &self.model.leg;
+            let mut foot = m.foot_pose(&m.to_dh(&angles));
+            foot.translation.vector = p;
+            frame_from_w * foot
+        });
         Ok(Placement {
             frame_from_w,
-            measured_foot: self
-                .tracking
-                .fresh_measured_foot_w(now)
-                .map(|p| frame_from_w * nalgebra::Point3::from(p))
-                .map(|p| p.coords),
+            measured_foot,
         })
+    }
+
+    /// `max_delay`: `command_max_delay` as a duration (the schema keeps it positive).
+    fn max_delay(&self) -> std::time::Duration {
+        std::time::Duration::try_from_secs_f64(self.settings.node.command_max_delay)
+            .unwrap_or_default()
     }
 
     fn finish(
         &mut self,
-        result: Result<Accepted, Rejection>,
+        result: Result<(Accepted, Judged), Rejection>,
         stamp: Time,
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         match result {
-            Ok(acc) => {
+            Ok((acc, judged)) => {
                 self.commands.accept();
-                let stamp = if stamp.is_zero() { Time::now() } else { stamp };
                 let msg = pose_msg(
                     Header {
                         stamp,
@@ -244,7 +258,7 @@ impl Core {
                     },
                     &acc.target,
                 );
-                self.pending = Some((acc, now));
+                self.pending = Some((acc, now, judged));
                 Ok(msg)
             }
             Err(e) => {
@@ -260,10 +274,16 @@ impl Core {
         msg: &LegJointAngles,
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
-        let r = self.placement(now).and_then(|place| {
-            self.gate
-                .check(&self.model, msg.anatomical(), &msg.procedure, &place, now)
-        });
+        let r = self
+            .clock
+            .judge(msg.header.stamp, now, self.max_delay())
+            .map_err(Rejection::from)
+            .and_then(|judged| {
+                let place = self.placement(now)?;
+                self.gate
+                    .check(&self.model, msg.anatomical(), &msg.procedure, &place, now)
+                    .map(|acc| (acc, judged))
+            });
         self.finish(r, msg.header.stamp, now)
     }
 
@@ -274,11 +294,15 @@ impl Core {
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         let r = self
-            .gate
-            .merge_joint_state(&msg.name, &msg.position)
-            .and_then(|a| {
+            .clock
+            .judge(msg.header.stamp, now, self.max_delay())
+            .map_err(Rejection::from)
+            .and_then(|judged| {
+                let a = self.gate.merge_joint_state(&msg.name, &msg.position)?;
                 let place = self.placement(now)?;
-                self.gate.check(&self.model, a, "", &place, now)
+                self.gate
+                    .check(&self.model, a, "", &place, now)
+                    .map(|acc| (acc, judged))
             });
         self.finish(r, msg.header.stamp, now)
     }
@@ -288,9 +312,10 @@ impl Core {
     /// limits and of JointState merges: otherwise two accepted steps, the first never
     /// sent, would reach the robot as one jump of twice `max_foot_step`.
     pub fn target_sent(&mut self, sent: bool) {
-        if let Some((acc, at)) = self.pending.take() {
+        if let Some((acc, at, judged)) = self.pending.take() {
             if sent {
-                self.gate.commit(&acc, at);
+                self.gate.commit(&self.model, &acc, at);
+                self.clock.accept(&judged, at);
             }
         }
     }
@@ -541,6 +566,24 @@ mod tests {
         c.on_pose(Body::Tibia, &pose(stamp, frame, tibia, ID), now);
     }
 
+    /// The stamp a controller on our clock would give a command it sends at `now`.
+    fn stamp_at(now: Instant) -> Time {
+        static EPOCH: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+        let epoch =
+            *EPOCH.get_or_init(|| now.checked_sub(Duration::from_secs(1000)).unwrap_or(now));
+        Time::from_nanos(1_000_000_000 + now.saturating_duration_since(epoch).as_nanos() as i64)
+    }
+
+    fn stamped(mut m: LegJointAngles, now: Instant) -> LegJointAngles {
+        m.header.stamp = stamp_at(now);
+        m
+    }
+
+    fn js_at(mut m: JointState, now: Instant) -> JointState {
+        m.header.stamp = stamp_at(now);
+        m
+    }
+
     fn sec(t: Instant, s: u64) -> Instant {
         t + Duration::from_secs(s)
     }
@@ -549,14 +592,14 @@ mod tests {
     fn targets_are_in_the_urdf_root_and_keep_the_stamp() {
         let mut c = core(0.02);
         let now = Instant::now();
-        let t = c.on_angles(&angles(0.05), now).unwrap();
+        let t = c.on_angles(&stamped(angles(0.05), now), now).unwrap();
         assert_eq!(t.header.frame_id, URDF_ROOT);
-        assert_eq!(t.header.stamp, Time { sec: 5, nanosec: 6 });
+        assert_eq!(t.header.stamp, stamp_at(now));
         // Knee flexion swings the foot back: posterior is -x in the URDF root.
         assert!((t.pose.position.x + L10 * 0.05f64.sin()).abs() < 1e-12);
         let mut zero = angles(0.05);
         zero.header.stamp = Time::default();
-        assert!(!c.on_angles(&zero, now).unwrap().header.stamp.is_zero());
+        assert_eq!(c.on_angles(&zero, now).unwrap_err().field(), "header.stamp");
     }
 
     #[test]
@@ -564,13 +607,16 @@ mod tests {
         let mut c = core(0.02);
         let now = Instant::now();
         track(&mut c, 1, "optitrack", [1.0, 0.0, 0.0], ID, now);
-        let t = c.on_angles(&angles(0.0), now).unwrap();
+        let t = c.on_angles(&stamped(angles(0.0), now), now).unwrap();
         assert_eq!(t.header.frame_id, URDF_ROOT);
         assert!((t.pose.position.z + 0.825).abs() < 1e-12 && t.pose.position.x.abs() < 1e-12);
         let later = now + Duration::from_millis(200);
         assert!(c.tracking.is_stale(later));
         assert_eq!(
-            c.on_angles(&angles(0.0), later).unwrap().header.frame_id,
+            c.on_angles(&stamped(angles(0.0), later), later)
+                .unwrap()
+                .header
+                .frame_id,
             URDF_ROOT
         );
         // A frame prefix names the same root.
@@ -578,7 +624,10 @@ mod tests {
         s.node.frame_prefix = "left/".into();
         let mut c = Core::new(s, "left_leg").unwrap();
         assert_eq!(
-            c.on_angles(&angles(0.0), now).unwrap().header.frame_id,
+            c.on_angles(&stamped(angles(0.0), now), now)
+                .unwrap()
+                .header
+                .frame_id,
             "left/pelvis"
         );
         assert_eq!(c.diagnostics(now).status[0].name, "left_leg: commands");
@@ -588,22 +637,26 @@ mod tests {
     fn in_the_trackers_frame_a_target_needs_a_fresh_pelvis_in_that_frame() {
         let mut c = in_world();
         let now = Instant::now();
-        let e = c.on_angles(&angles(0.0), now).unwrap_err();
+        let e = c.on_angles(&stamped(angles(0.0), now), now).unwrap_err();
         assert_eq!(e.field(), "foot_target_frame");
         assert!(e.to_string().contains("pelvis tracking is stale"), "{e}");
         track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
-        let t = c.on_angles(&angles(0.0), now).unwrap();
+        let t = c.on_angles(&stamped(angles(0.0), now), now).unwrap();
         assert_eq!(t.header.frame_id, "world");
         let p = t.pose.position;
         assert!((p.x - 1.0).abs() < 1e-12 && (p.y - 2.0).abs() < 1e-12);
         assert!((p.z - (3.0 - 0.825)).abs() < 1e-12);
         c.target_sent(true);
         let later = now + Duration::from_millis(200);
-        let e = c.on_angles(&angles(0.0), later).unwrap_err();
+        let e = c
+            .on_angles(&stamped(angles(0.0), later), later)
+            .unwrap_err();
         assert!(e.to_string().contains("pelvis tracking is stale"), "{e}");
         // Fresh, but in another frame.
         track(&mut c, 2, "optitrack", [1.0, 2.0, 3.0], ID, later);
-        let e = c.on_angles(&angles(0.0), later).unwrap_err();
+        let e = c
+            .on_angles(&stamped(angles(0.0), later), later)
+            .unwrap_err();
         assert!(e.to_string().contains("'optitrack'"), "{e}");
         assert_eq!(c.commands.rejected, 3);
     }
@@ -613,7 +666,7 @@ mod tests {
         let mut c = in_world();
         let now = Instant::now();
         track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
-        c.on_angles(&angles(0.0), now).unwrap();
+        c.on_angles(&stamped(angles(0.0), now), now).unwrap();
         c.target_sent(true);
         // 100 m away and turned half a turn about z.
         let t1 = sec(now, 1);
@@ -625,13 +678,86 @@ mod tests {
             [0.0, 0.0, 1.0, 0.0],
             t1,
         );
-        let e = c.on_angles(&angles(0.0), t1).unwrap_err();
+        let e = c.on_angles(&stamped(angles(0.0), t1), t1).unwrap_err();
         match e {
             super::super::commands::Rejection::Step { distance, .. } => {
                 assert!((distance - 100.0).abs() < 1e-9, "{distance}")
             }
             e => panic!("{e}"),
         }
+    }
+
+    #[test]
+    fn the_first_target_is_judged_against_the_measured_foot_pose() {
+        // The straight leg tracked; a first command that turns the foot about its own
+        // axis by 0.69 + 0.52 = 1.21 rad and moves it 0 m.
+        let mut s = settings(0.02);
+        for j in [Joint::HipRotation, Joint::KneeRotation] {
+            s.config.limits.0[j.index()] = crate::model::Limit {
+                lower: -1.0,
+                upper: 1.0,
+            };
+        }
+        let mut c = Core::new(s, "leg_dh").unwrap();
+        let now = Instant::now();
+        track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
+        let mut turn = stamped(angles(0.0), now);
+        turn.hip_rotation = 0.69;
+        turn.knee_rotation = 0.52;
+        let e = c.on_angles(&turn, now).unwrap_err();
+        assert_eq!(e.field(), "max_foot_rotation_step");
+        assert!(e.to_string().contains("the measured foot"), "{e}");
+        assert!(e.to_string().contains("1.21"), "{e}");
+        // Within the rotation step of the measured foot it goes out.
+        let mut small = stamped(angles(0.0), now);
+        small.hip_rotation = 0.09;
+        c.on_angles(&small, now).unwrap();
+    }
+
+    #[test]
+    fn command_stamps_are_judged_against_the_stream() {
+        let mut c = core(0.02);
+        let t0 = Instant::now();
+        let ms = |k: u64| t0 + Duration::from_millis(k);
+        let send = |c: &mut Core, knee: f64, stamp: Time, at: Instant| {
+            let mut m = angles(knee);
+            m.header.stamp = stamp;
+            let r = c.on_angles(&m, at);
+            c.target_sent(r.is_ok());
+            r.map(|t| t.header.stamp).map_err(|e| e.field())
+        };
+        // A stream stamped on our clock, 1 ms of network delay.
+        for k in 0..10u64 {
+            let at = ms(10 * k + 1);
+            let stamp = stamp_at(ms(10 * k));
+            assert_eq!(send(&mut c, 0.0, stamp, at), Ok(stamp));
+        }
+        let cases = [
+            // Sent at 100 ms, arriving 200 ms late.
+            (stamp_at(ms(100)), ms(300), "command_max_delay"),
+            // Repeated, and a second backwards.
+            (stamp_at(ms(90)), ms(301), "header.stamp"),
+            (
+                Time::from_nanos(stamp_at(ms(90)).to_nanos() - 1_000_000_000),
+                ms(302),
+                "header.stamp",
+            ),
+            (Time::default(), ms(303), "header.stamp"),
+            (
+                Time {
+                    sec: 5,
+                    nanosec: 4_000_000_000,
+                },
+                ms(304),
+                "header.stamp",
+            ),
+        ];
+        for (stamp, at, field) in cases {
+            assert_eq!(send(&mut c, 0.0, stamp, at), Err(field), "{stamp:?}");
+        }
+        assert_eq!(c.commands.rejected, 5);
+        // The stream goes on.
+        assert!(send(&mut c, 0.0, stamp_at(ms(305)), ms(306)).is_ok());
     }
 
     #[test]
@@ -648,12 +774,13 @@ mod tests {
             position: vec![0.0, 0.0],
             ..Default::default()
         };
+        let now = Instant::now();
         assert_eq!(
-            c.on_joint_state(&js, Instant::now()).unwrap_err().field(),
+            c.on_joint_state(&js_at(js, now), now).unwrap_err().field(),
             "name"
         );
         assert_eq!(
-            c.on_joint_state(&JointState::default(), Instant::now())
+            c.on_joint_state(&js_at(JointState::default(), now), now)
                 .unwrap_err()
                 .field(),
             "name"
@@ -662,7 +789,7 @@ mod tests {
         assert_eq!(d.status[0].level, diagnostics::WARN);
         assert_eq!(c.commands.rejected, 3);
         assert_eq!(
-            c.on_angles(&angles(1.0), Instant::now())
+            c.on_angles(&stamped(angles(1.0), Instant::now()), Instant::now())
                 .unwrap_err()
                 .field(),
             "max_foot_step"
@@ -676,28 +803,34 @@ mod tests {
         assert!(chord(0.04) < 0.02 && chord(0.08) > 0.02 && chord(0.08) - chord(0.04) < 0.02);
         let now = Instant::now();
         let mut c = core(0.02);
-        c.on_angles(&angles(0.04), now).unwrap();
+        c.on_angles(&stamped(angles(0.04), now), now).unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), sec(now, 1)).unwrap();
+        c.on_angles(&stamped(angles(0.08), sec(now, 1)), sec(now, 1))
+            .unwrap();
 
         let mut c = core(0.02);
-        c.on_angles(&angles(0.04), now).unwrap();
+        c.on_angles(&stamped(angles(0.04), now), now).unwrap();
         c.target_sent(false);
-        let e = c.on_angles(&angles(0.08), sec(now, 1)).unwrap_err();
+        let e = c
+            .on_angles(&stamped(angles(0.08), sec(now, 1)), sec(now, 1))
+            .unwrap_err();
         assert_eq!(e.field(), "max_foot_step");
         assert!(e.to_string().contains("straight leg"), "{e}");
-        c.on_angles(&angles(0.04), sec(now, 2)).unwrap();
+        c.on_angles(&stamped(angles(0.04), sec(now, 2)), sec(now, 2))
+            .unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), sec(now, 3)).unwrap();
+        c.on_angles(&stamped(angles(0.08), sec(now, 3)), sec(now, 3))
+            .unwrap();
     }
 
     #[test]
     fn a_joint_state_merges_onto_the_last_target_sent() {
         let now = Instant::now();
         let mut c = core(0.02);
-        let sent = c.on_angles(&angles(0.04), now).unwrap();
+        let sent = c.on_angles(&stamped(angles(0.04), now), now).unwrap();
         c.target_sent(true);
-        c.on_angles(&angles(0.08), sec(now, 1)).unwrap();
+        c.on_angles(&stamped(angles(0.08), sec(now, 1)), sec(now, 1))
+            .unwrap();
         c.target_sent(false);
         let js = JointState {
             name: vec!["hip_adduction".into()],
@@ -705,7 +838,9 @@ mod tests {
             ..Default::default()
         };
         // Knee flexion stays 0.04 (what went out), not 0.08.
-        let t = c.on_joint_state(&js, sec(now, 2)).unwrap();
+        let t = c
+            .on_joint_state(&js_at(js, sec(now, 2)), sec(now, 2))
+            .unwrap();
         let (a, b) = (t.pose.position, sent.pose.position);
         assert!(
             (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12 && (a.z - b.z).abs() < 1e-12
@@ -716,13 +851,15 @@ mod tests {
     fn a_model_change_is_judged_as_a_move_from_the_last_published_target() {
         let now = Instant::now();
         let mut c = core(0.02);
-        c.on_angles(&angles(0.0), now).unwrap();
+        c.on_angles(&stamped(angles(0.0), now), now).unwrap();
         c.target_sent(true);
         let mut s = c.settings().clone();
         s.config.femur_length = 0.60;
         c.reconfigure(s).unwrap();
         // The same command: the foot is 0.147 m lower in the new model.
-        let e = c.on_angles(&angles(0.0), sec(now, 1)).unwrap_err();
+        let e = c
+            .on_angles(&stamped(angles(0.0), sec(now, 1)), sec(now, 1))
+            .unwrap_err();
         match e {
             super::super::commands::Rejection::Step { distance, .. } => {
                 assert!((distance - 0.147).abs() < 1e-12, "{distance}")
@@ -806,7 +943,7 @@ mod tests {
         s.node.learn = true;
         let mut c = Core::new(s, "leg_dh").unwrap();
         let now = Instant::now();
-        let before = c.on_angles(&angles(0.01), now).unwrap();
+        let before = c.on_angles(&stamped(angles(0.01), now), now).unwrap();
         c.target_sent(true);
         for k in 1..=50 {
             track(&mut c, k, "world", [0.0, 0.0, 0.0], ID, now);
@@ -821,7 +958,9 @@ mod tests {
         let e = c.calibration_request().unwrap_err();
         assert!(e.contains("SCoRE needs"), "{e}");
         // The learned curves only change model_error; a command gives the same target.
-        let after = c.on_angles(&angles(0.01), sec(now, 1)).unwrap();
+        let after = c
+            .on_angles(&stamped(angles(0.01), sec(now, 1)), sec(now, 1))
+            .unwrap();
         assert_eq!(before.pose, after.pose);
         let d = c.diagnostics(now);
         assert_eq!(d.status[2].name, "leg_dh: calibration");
@@ -894,7 +1033,7 @@ mod tests {
         let mut on = Core::new(l.clone(), "leg_dh").unwrap();
         let now = Instant::now();
         let command = angles(0.05);
-        let first = on.on_angles(&command, now).unwrap();
+        let first = on.on_angles(&stamped(command.clone(), now), now).unwrap();
         on.target_sent(true);
 
         let (sweep, rest) = samples.split_at(60 * 120);
@@ -935,10 +1074,13 @@ mod tests {
         );
 
         // Commands never change by themselves.
-        let again = on.on_angles(&command, sec(now, 1)).unwrap();
+        let later = sec(now, 1);
+        let again = on
+            .on_angles(&stamped(command.clone(), later), later)
+            .unwrap();
         assert_eq!(first.pose, again.pose);
         assert_eq!(
-            off.on_angles(&command, sec(now, 1)).unwrap().pose,
+            off.on_angles(&stamped(command, later), later).unwrap().pose,
             first.pose
         );
     }

@@ -8,12 +8,14 @@
 //! and [`core::Core`], which holds every rule and is tested without a network.
 
 pub mod args;
+pub mod command_clock;
 pub mod commands;
 pub mod core;
 pub mod diagnostics;
 pub mod goodbye;
 pub mod learning;
 pub mod messages;
+pub mod motion_window;
 pub mod param_gate;
 pub mod ros;
 pub mod throttle;

@@ -52,6 +52,8 @@ pub enum NodeError {
     Ros(String),
     #[error(transparent)]
     Core(#[from] super::core::CoreError),
+    #[error("another node named {name} is running (DDS participant {participant}): two nodes of one name would each turn a command into a target and each apply a parameter set; stop it or give this one another name or namespace (-r __node:=NAME, -r __ns:=/NS)")]
+    Duplicate { name: String, participant: String },
 }
 
 fn ros<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
@@ -559,6 +561,47 @@ fn log_tracking_faults(node: &Node, out: &Outputs, core: &mut Core, t: &mut Thro
     }
 }
 
+/// A participant that announces a node named `fqn` within `wait` of discovery, other
+/// than `own`: the ROS graph's `ros_discovery_info`, read transient-local so a node that
+/// announced itself before this one started is heard too.
+async fn another_node_named(
+    node: &mut Node,
+    context: &Context,
+    fqn: &str,
+    own: &[ros2_client::gid::Gid],
+    wait: Duration,
+) -> Result<Option<String>, NodeError> {
+    use ros2_client::entities_info::ParticipantEntitiesInfo;
+    let q = QosProfile::publisher_default()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 });
+    let topic = context
+        .create_topic(
+            ros2_client::builtin_topics::ros_discovery::TOPIC_NAME.to_owned(),
+            MessageTypeName::new("rmw_dds_common", "ParticipantEntitiesInfo"),
+            &q,
+        )
+        .map_err(ros("ros_discovery_info topic"))?;
+    let sub = node
+        .create_subscription::<ParticipantEntitiesInfo>(&topic, Some(q))
+        .map_err(ros("ros_discovery_info subscription"))?;
+    let deadline = tokio::time::Instant::now() + wait;
+    let mut stream = pin!(sub.async_stream());
+    loop {
+        match tokio::time::timeout_at(deadline, stream.next()).await {
+            Err(_) | Ok(None) => return Ok(None),
+            Ok(Some(Ok((info, _)))) => {
+                if !own.contains(&info.gid())
+                    && info.nodes().iter().any(|n| n.fully_qualified_name() == fqn)
+                {
+                    return Ok(Some(format!("{:?}", info.gid())));
+                }
+            }
+            Ok(Some(Err(e))) => tracing::debug!("ros_discovery_info: {e:?}"),
+        }
+    }
+}
+
 async fn run_async(
     id: NodeId,
     names: Names,
@@ -682,6 +725,21 @@ async fn run_async(
 
     let spinner = node.spinner().map_err(ros("spinner"))?;
     let spin = tokio::spawn(spinner.spin());
+
+    // One node per name, checked before anything is published.
+    let own = [
+        context.participant_entities_info().gid(),
+        out.foot_target.context.participant_entities_info().gid(),
+    ];
+    let wait = Duration::from_secs_f64(core.settings().node.startup_discovery_wait);
+    let fqn = node.fully_qualified_name();
+    if let Some(participant) = another_node_named(&mut node, &context, &fqn, &own, wait).await? {
+        node.stop_spinner();
+        return Err(NodeError::Duplicate {
+            name: fqn,
+            participant,
+        });
+    }
 
     out.description(core.urdf()?);
     out.static_tf(core.static_tf());

@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 
 use crate::measure::{Body, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose};
+use crate::model::Anatomical;
 
 /// A measured sample, ready to publish (its tags are the poses' arrival times).
 pub type Sample = crate::measure::Sample<Instant>;
@@ -70,7 +71,8 @@ pub struct TrackingState {
     last_stamp: [Option<i64>; 3],
     newest_stamp: Option<i64>,
     pelvis: Option<(RigidPose, String, Instant)>,
-    measured_foot_w: Option<(Vector3<f64>, Instant)>,
+    /// The last measured foot position (W) and joint angles, and their arrival.
+    measured_foot_w: Option<(Vector3<f64>, Anatomical, Instant)>,
     was_stale: bool,
     /// The last event was a refused pose or sample (cleared by the next good sample).
     pub last_invalid: bool,
@@ -221,14 +223,15 @@ impl TrackingState {
             .map(|(p, f, _)| (p, f.as_str()))
     }
 
-    /// The last measured foot (W), if the tracking is fresh.
-    pub fn fresh_measured_foot_w(&self, now: Instant) -> Option<Vector3<f64>> {
+    /// The last measured foot position (W) and the joint angles measured with it, if the
+    /// tracking is fresh.
+    pub fn fresh_measured_foot_w(&self, now: Instant) -> Option<(Vector3<f64>, Anatomical)> {
         if self.is_stale(now) {
             return None;
         }
         self.measured_foot_w
-            .filter(|(_, at)| self.fresh(Some(*at), now))
-            .map(|(f, _)| f)
+            .filter(|(_, _, at)| self.fresh(Some(*at), now))
+            .map(|(f, a, _)| (f, a))
     }
 
     /// When [`tick`](Self::tick) next has work: the instant the first fresh body goes
@@ -394,7 +397,8 @@ impl TrackingState {
                 Outcome::Measured(s) => {
                     self.counts.measured += 1;
                     self.last_invalid = false;
-                    self.measured_foot_w = Some((s.measurement.foot_measured_w, now));
+                    self.measured_foot_w =
+                        Some((s.measurement.foot_measured_w, s.measurement.angles, now));
                     out.push(*s);
                 }
                 Outcome::Filtered => self.counts.stale_samples += 1,

@@ -64,6 +64,15 @@ pub struct MotionLimits {
     pub max_foot_speed: f64,
     /// rad/s over arrival time
     pub max_foot_angular_speed: f64,
+    /// s: how far back the speed limits judge every pair of held targets.
+    pub motion_window: f64,
+}
+
+impl MotionLimits {
+    /// `motion_window` as a duration (the schema keeps it finite and positive).
+    pub fn window(&self) -> std::time::Duration {
+        std::time::Duration::try_from_secs_f64(self.motion_window).unwrap_or_default()
+    }
 }
 
 /// The node-only parameters.
@@ -86,6 +95,10 @@ pub struct NodeParams {
     pub target_liveliness_lease: f64,
     /// s a foot-target send window may stay full before the writer is replaced.
     pub target_writer_reset_after: f64,
+    /// s a command may arrive later than the command stream's commands do.
+    pub command_max_delay: f64,
+    /// s of discovery at start-up before the check for another node of this name.
+    pub startup_discovery_wait: f64,
 }
 
 /// Everything the node runs with, validated together.

@@ -252,13 +252,16 @@ class Collector:
     the Python executor got to it.
     """
 
-    def __init__(self):
+    def __init__(self, rewrite=None):
+        self.rewrite = rewrite  # called on each message before it is kept
         self.items = []  # (recv_ns, msg)
         self.arrivals = []  # (received_timestamp, source_timestamp), time.time_ns clock
         self.cond = threading.Condition()
 
     def __call__(self, msg, info):
         t = time.perf_counter_ns()
+        if self.rewrite is not None:
+            self.rewrite(msg)
         with self.cond:
             self.items.append((t, msg))
             self.arrivals.append((info["received_timestamp"], info["source_timestamp"]))
@@ -353,6 +356,12 @@ class Harness:
         self.domain_id = domain_id
         self.topics = topics = dict(topics or TOPICS)
         self._last_send = None  # time.monotonic() of the last command sent
+        # Commands are stamped on this host's clock when they are built, as a controller
+        # stamps them (the node judges a stamp against its arrival). A test names a
+        # command by an int tag instead; targets carry the real stamp back, and their
+        # header is given the tag again on receipt.
+        self._last_real = 0
+        self._real_to_tag = {}
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node(f"{name}_{os.getpid()}_{domain_id}", context=self.ctx)
@@ -373,7 +382,7 @@ class Harness:
         self.col = {}
         self.sub = {}
         for key in collect:
-            c = Collector()
+            c = Collector(self._tag_target if key == "foot_target" else None)
             if key == "robot_description":
                 q = qos(1, transient_local=True)
             elif key == "tf_static":
@@ -427,14 +436,33 @@ class Harness:
         time.sleep(0.1)
 
     # -- inputs ----------------------------------------------------------------------------
+    def real_stamp(self, tag=None):
+        """A fresh stamp on this host's clock (strictly increasing), remembered for `tag`."""
+        real = max(time.time_ns(), self._last_real + 1)
+        self._last_real = real
+        if tag is not None:
+            self._real_to_tag[real] = tag
+        return make_stamp(real)
+
+    def _stamp(self, stamp):
+        """An int is a tag (stamped now); a builtin_interfaces Time is sent as it is."""
+        if stamp is None or isinstance(stamp, int):
+            return self.real_stamp(stamp)
+        return stamp
+
+    def _tag_target(self, msg):
+        tag = self._real_to_tag.get(stamp_ns(msg.header.stamp))
+        if tag is not None:
+            msg.header.stamp = make_stamp(tag)
+
     def angles_msg(self, values: dict | None = None, stamp=None, procedure="", frame_id=""):
+        """A command stamped now (`stamp`: an int tag the target will carry, or a Time)."""
         from leg_msgs.msg import LegJointAngles
 
         m = LegJointAngles()
         for j, v in (values or {}).items():
             setattr(m, j, float(v))
-        if stamp is not None:
-            m.header.stamp = make_stamp(stamp) if isinstance(stamp, int) else stamp
+        m.header.stamp = self._stamp(stamp)
         m.header.frame_id = frame_id
         m.procedure = procedure
         return m
@@ -451,8 +479,8 @@ class Harness:
         self._last_send = time.monotonic()
 
     def send_angles(self, values=None, stamp=None, procedure="", pace=0.0):
-        m = self.angles_msg(values, stamp, procedure)
         self._pace(pace)
+        m = self.angles_msg(values, stamp, procedure)
         self.pub["angles"].publish(m)
         return m
 
@@ -462,9 +490,8 @@ class Harness:
         m = JointState()
         m.name = list(names)
         m.position = [float(p) for p in positions]
-        if stamp is not None:
-            m.header.stamp = make_stamp(stamp)
         self._pace(pace)
+        m.header.stamp = self._stamp(stamp)
         self.pub["joint_states_in"].publish(m)
         return m
 
@@ -668,14 +695,22 @@ def urdf_for(params_file, out_path):
     return Path(out_path)
 
 
-def write_params(path, extra_yaml="", base=None):
-    """A params file: `base` (a file's text) or the defaults, plus nested YAML lines."""
+def write_params(path, extra_yaml="", base=None, relaxed=True):
+    """A params file: `base` (a file's text) or the defaults, plus nested YAML lines.
+
+    `relaxed`: two defaults are eased for tests that are not about them. A command may
+    arrive 0.5 s later than the stream's others (not 0.1 s), since a loaded 2-core CI
+    machine stalls a process for longer than 0.1 s now and then; and a node checks the graph
+    for a namesake after 0.5 s of discovery (not 2 s), which loopback discovery needs far
+    less than. test_node_motion_window.py runs both at their defaults."""
     path = Path(path)
     if base is not None:
         text = Path(base).read_text()
     else:
         text = f"{NODE_NAME}:\n  ros__parameters:\n"
         text += "    procedure: full\n"
+        if relaxed:
+            text += "    command_max_delay: 0.5\n    startup_discovery_wait: 0.5\n"
     if extra_yaml:
         text = text.rstrip("\n") + "\n" + extra_yaml
     path.write_text(text)

@@ -80,12 +80,16 @@ def test_joint_state_commands_keep_unnamed_joints(harness, node_factory, params_
     check_target(msg, oracle, state)
 
 
-def test_zero_stamp_is_replaced_by_now(harness, node_factory, params_file):
+def test_a_zero_stamp_is_refused(harness, node_factory, params_file):
+    """A command that was never stamped cannot be judged against its arrival: refused,
+    counted, no target."""
+    from builtin_interfaces.msg import Time
+
     node_factory(params_file)
-    harness.handshake()
+    harness.handshake(outputs=("foot_target", "diagnostics"))
     start = len(harness.col["foot_target"])
-    harness.send_angles({"knee_flexion": 0.01})
-    msg = harness.col["foot_target"].wait_for(lambda m: True, 3.0, start=start)
-    assert msg is not None
-    now = harness.node.get_clock().now().nanoseconds
-    assert abs(now - lh.stamp_ns(msg.header.stamp)) < 5e9, "stamp is not 'now'"
+    dstart = len(harness.col["diagnostics"])
+    harness.send_angles({"knee_flexion": 0.01}, stamp=Time())
+    s = lh.commands_status(harness, dstart, lambda s: int(s["values"].get("rejected", "0")) >= 1, 3.0)
+    assert s is not None and "header.stamp" in s["values"].get("last_rejection", ""), s
+    assert len(harness.col["foot_target"]) == start, "a zero-stamped command gave a target"

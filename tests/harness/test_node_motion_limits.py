@@ -1,10 +1,11 @@
 """Motion limits: rotation step, speed and angular speed over arrival time, a model
 change that would jump the target, an empty JointState.
 
-Every limit is checked against the last target actually published. Speeds are the
-displacement from the newest published target that arrived at least 20 ms before, over the
-arrival-time difference (the oldest kept when none is that old). Each figure a test relies
-on comes from Pinocchio on the generated URDF, not from the node.
+Every limit is checked against the targets actually published. The step limits bound the
+move from the target held now; the speed limits bound every window: a target held until
+T s ago may be at most max_foot_step + max_foot_speed * T away (and likewise for the
+turn). Each figure a test relies on comes from Pinocchio on the generated URDF, not from
+the node.
 """
 
 import math
@@ -69,51 +70,55 @@ def test_a_rotation_only_step_is_refused(harness, node, oracle, joint):
     print(f"{joint} 0.3 rad: foot moved {moved * 1e3:.3f} mm, turned {turned:.4f} rad; refused: {reason}")
 
 
-def first_then_right_after(harness, oracle, a, b, stamp):
-    """Sends a (the node's first target) and, as soon as its target is back, b; returns
-    (b's target or None, the s between the two sends). The node judges b against a over
-    their arrival times: a is the oldest target kept while none is 20 ms older than b."""
-    t_a = lh.time.monotonic()
+def two_steps_right_after(harness, oracle, a, b, c, stamp):
+    """Sends a (the node's first target), b as soon as a's target is back, then c as soon
+    as b's is; returns (c's target or None, the s from b's send to c's). b is one step from
+    a; c is judged against a, held until b arrived a few ms before."""
     check(harness.command(a, stamp=stamp), oracle, a)
-    start = len(harness.col["diagnostics"])
     t_b = lh.time.monotonic()
-    got = harness.command(b, stamp=stamp + 1, timeout=QUIET)
-    return got, t_b - t_a, start
+    check(harness.command(b, stamp=stamp + 1), oracle, b)
+    start = len(harness.col["diagnostics"])
+    t_c = lh.time.monotonic()
+    got = harness.command(c, stamp=stamp + 2, timeout=QUIET)
+    return got, t_c - t_b, start
 
 
 def test_a_speed_breach_is_refused(harness, node, oracle):
-    """The first target A, then B 18 mm from it (under max_foot_step) right after A's
-    target came back: over their arrival times, under 36 ms apart, that is > 0.5 m/s.
-    The same B 0.3 s later: 0.06 m/s, accepted."""
+    """A, then B 19 mm from it (one step, accepted at once), then right after C 19 mm
+    further: 38 mm from A, which was held until under 30 ms before, more than 20 mm +
+    0.5 m/s * 30 ms = 35 mm. The same C 0.3 s later is accepted."""
     a = {"knee_flexion": 0.001}
-    th = 2 * math.asin(0.009 / 0.825)  # hip flexion moving the foot 18 mm along a chord
+    th = 2 * math.asin(0.0095 / 0.825)  # hip flexion moving the foot 19 mm along a chord
     b = dict(a, hip_flexion=th)
-    pa, ra = oracle.foot(a)
-    pb, rb = oracle.foot(b)
-    d = float(np.linalg.norm(pb - pa))
-    assert 0.017 < d < 0.019 and lh.rotation_angle(ra, rb) < 0.03, d
-    got, gap, start = first_then_right_after(harness, oracle, a, b, 201_000_000_001)
-    assert gap < 0.030, f"the harness took {gap * 1e3:.1f} ms between the two commands (needs < 30 ms)"
-    assert got is None, f"a {d * 1e3:.1f} mm step {gap * 1e3:.1f} ms after the last target was accepted"
+    c = dict(a, hip_flexion=2 * th)
+    (pa, ra), (pb, rb), (pc, _) = oracle.foot(a), oracle.foot(b), oracle.foot(c)
+    d, d2 = float(np.linalg.norm(pb - pa)), float(np.linalg.norm(pc - pa))
+    assert 0.018 < d < 0.020 and 0.037 < d2 < 0.039 and lh.rotation_angle(ra, rb) < 0.03, (d, d2)
+    got, gap, start = two_steps_right_after(harness, oracle, a, b, c, 201_000_000_001)
+    assert gap < 0.030, f"the harness took {gap * 1e3:.1f} ms between B and C (needs < 30 ms)"
+    assert got is None, f"{d2 * 1e3:.1f} mm from A {gap * 1e3:.1f} ms after A's hold ended was accepted"
     reason = rejection_after(harness, start)
     assert reason is not None and "max_foot_speed" in reason, reason
-    check(harness.command(b, stamp=201_000_000_003, pace=0.3), oracle, b)
-    print(f"{d * 1e3:.1f} mm {gap * 1e3:.1f} ms after A: refused: {reason}")
+    check(harness.command(c, stamp=201_000_000_004, pace=0.3), oracle, c)
+    print(f"{d2 * 1e3:.1f} mm from A {gap * 1e3:.1f} ms after B: refused: {reason}")
 
 
 def test_an_angular_speed_breach_is_refused(harness, node, oracle):
-    """0.08 rad of tibial rotation (under max_foot_rotation_step) right after the first
-    target: under 40 ms apart, that is > 2 rad/s. The foot itself does not move."""
+    """0.09 rad of tibial rotation (one rotation step), then right after 0.18 rad: 0.18 rad
+    from the first target, held until under 30 ms before, more than 0.1 + 2 rad/s * 0.03 s
+    = 0.16 rad. The foot itself does not move."""
     a = {"knee_flexion": 0.001}
-    b = dict(a, knee_rotation=0.08)
-    (pa, ra), (pb, rb) = oracle.foot(a), oracle.foot(b)
-    assert np.linalg.norm(pb - pa) < 0.001 and abs(lh.rotation_angle(ra, rb) - 0.08) < 0.005
-    got, gap, start = first_then_right_after(harness, oracle, a, b, 202_000_000_001)
-    assert gap < 0.030, f"the harness took {gap * 1e3:.1f} ms between the two commands (needs < 30 ms)"
-    assert got is None, f"0.08 rad {gap * 1e3:.1f} ms after the last target was accepted"
+    b = dict(a, knee_rotation=0.09)
+    c = dict(a, knee_rotation=0.18)
+    (pa, ra), (pb, rb), (_, rc) = oracle.foot(a), oracle.foot(b), oracle.foot(c)
+    assert np.linalg.norm(pb - pa) < 0.001 and abs(lh.rotation_angle(ra, rb) - 0.09) < 0.005
+    assert abs(lh.rotation_angle(ra, rc) - 0.18) < 0.005
+    got, gap, start = two_steps_right_after(harness, oracle, a, b, c, 202_000_000_001)
+    assert gap < 0.030, f"the harness took {gap * 1e3:.1f} ms between B and C (needs < 30 ms)"
+    assert got is None, f"0.18 rad {gap * 1e3:.1f} ms after the first target's hold ended was accepted"
     reason = rejection_after(harness, start)
     assert reason is not None and "max_foot_angular_speed" in reason, reason
-    check(harness.command(b, stamp=202_000_000_003, pace=0.3), oracle, b)
+    check(harness.command(c, stamp=202_000_000_004, pace=0.3), oracle, c)
 
 
 def param(name, value):

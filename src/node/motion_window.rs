@@ -1,0 +1,216 @@
+//! The motion limits over every window of published foot targets.
+//!
+//! A controller following the target stream holds each target from its arrival until the
+//! next one is published. For any two instants `s < t` within the last `motion_window`,
+//! the held target may move at most `max_foot_step + max_foot_speed · (t − s)` and turn at
+//! most `max_foot_rotation_step + max_foot_angular_speed · (t − s)`. A candidate arriving
+//! at `t` is therefore checked against every target `i` held within the window, with `s`
+//! the instant `i` stopped being held (the tightest instant of its hold); against the
+//! target held now that is the step limit alone. A pause earns no credit: after one, a
+//! burst moves one step in all.
+//!
+//! The check is exact with a bounded, allocation-free history. A held target `i` whose
+//! successor `j` moved from it within the pure rates (`|p_j − p_i| ≤ v·(s_j − s_i)`, and
+//! likewise for the turn) can never bind again: by the triangle inequality any candidate
+//! within `j`'s bound is within `i`'s. Such targets are dropped when the next target is
+//! committed, so a stream slower than the limits keeps a few entries, and only a stream
+//! at the speed limit itself fills the window.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use nalgebra::{IsometryMatrix3, Rotation3, Vector3};
+
+use crate::params::MotionLimits;
+
+/// Targets held within the window that the history keeps. It fills only with a stream
+/// that moves at the speed limit itself, not dominated by any later target: 16 s of a
+/// 1 kHz stream, past the longest `motion_window` (10 s). Once full, a candidate that
+/// would have to be kept as well is refused, never judged against less.
+pub const HISTORY: usize = 16_384;
+
+/// The angle of `a⁻¹·b`, from its sine and cosine: `acos` of the trace alone turns
+/// rounding above 1 into NaN for two equal rotations, and loses precision near 0.
+pub fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
+    let m = a.rotation_to(b).into_inner();
+    let sin = 0.5
+        * Vector3::new(
+            m[(2, 1)] - m[(1, 2)],
+            m[(0, 2)] - m[(2, 0)],
+            m[(1, 0)] - m[(0, 1)],
+        )
+        .norm();
+    let cos = 0.5 * (m.trace() - 1.0);
+    sin.atan2(cos)
+}
+
+/// A target that is no longer held, and the instant it stopped being held.
+#[derive(Debug, Clone, Copy)]
+struct Past {
+    target: IsometryMatrix3<f64>,
+    until: Instant,
+}
+
+/// Which bound a candidate broke, and by how much.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Breach {
+    /// Farther than `max_foot_step` from the target held now.
+    Step { distance: f64 },
+    /// More than `max_foot_rotation_step` from the target held now.
+    Rotation { angle: f64 },
+    /// Farther than `max_foot_step + max_foot_speed · seconds` from the target that was
+    /// held until `seconds` ago.
+    Speed {
+        distance: f64,
+        seconds: f64,
+        allowed: f64,
+    },
+    /// Likewise for the turn.
+    AngularSpeed {
+        angle: f64,
+        seconds: f64,
+        allowed: f64,
+    },
+    /// The history is full of targets that all still bind (see [`HISTORY`]).
+    Full,
+}
+
+/// The published targets the window rule judges a candidate against.
+#[derive(Debug, Clone)]
+pub struct MotionWindow {
+    /// The target held now and its arrival.
+    held: Option<(IsometryMatrix3<f64>, Instant)>,
+    /// Earlier targets that may still bind, oldest first; allocated once.
+    past: VecDeque<Past>,
+}
+
+impl Default for MotionWindow {
+    fn default() -> Self {
+        Self {
+            held: None,
+            past: VecDeque::with_capacity(HISTORY),
+        }
+    }
+}
+
+/// `|a − b|` and the angle between them.
+fn apart(a: &IsometryMatrix3<f64>, b: &IsometryMatrix3<f64>) -> (f64, f64) {
+    (
+        (a.translation.vector - b.translation.vector).norm(),
+        angle_between(&a.rotation, &b.rotation),
+    )
+}
+
+/// A NaN breaks every bound.
+fn over(x: f64, bound: f64) -> bool {
+    x.is_nan() || x > bound
+}
+
+impl MotionWindow {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The target held now, if any was published.
+    pub fn held(&self) -> Option<IsometryMatrix3<f64>> {
+        self.held.map(|(t, _)| t)
+    }
+
+    /// How many earlier targets may still bind.
+    pub fn len(&self) -> usize {
+        self.past.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.past.is_empty() && self.held.is_none()
+    }
+
+    /// Whether `c`, arriving at `t`, keeps every window within the limits. Changes
+    /// nothing.
+    pub fn check(
+        &self,
+        c: &IsometryMatrix3<f64>,
+        t: Instant,
+        l: &MotionLimits,
+        window: Duration,
+    ) -> Result<(), Breach> {
+        let Some((held, _)) = &self.held else {
+            return Ok(());
+        };
+        let (distance, angle) = apart(c, held);
+        if over(distance, l.max_foot_step) {
+            return Err(Breach::Step { distance });
+        }
+        if over(angle, l.max_foot_rotation_step) {
+            return Err(Breach::Rotation { angle });
+        }
+        let mut kept = 0;
+        for p in &self.past {
+            let age = t.saturating_duration_since(p.until);
+            if age >= window {
+                continue;
+            }
+            let seconds = age.as_secs_f64();
+            let (distance, angle) = apart(c, &p.target);
+            let allowed = l.max_foot_step + l.max_foot_speed * seconds;
+            if over(distance, allowed) {
+                return Err(Breach::Speed {
+                    distance,
+                    seconds,
+                    allowed,
+                });
+            }
+            let allowed = l.max_foot_rotation_step + l.max_foot_angular_speed * seconds;
+            if over(angle, allowed) {
+                return Err(Breach::AngularSpeed {
+                    angle,
+                    seconds,
+                    allowed,
+                });
+            }
+            if !dominated(c, p, t, l) {
+                kept += 1;
+            }
+        }
+        // The target held now joins the past unless `c` equals it.
+        if kept + 1 > HISTORY && (distance, angle) != (0.0, 0.0) {
+            return Err(Breach::Full);
+        }
+        Ok(())
+    }
+
+    /// `c`, which arrived at `t` and passed [`check`](Self::check), was published: it is
+    /// held from now on, and the target held until now joins the past.
+    pub fn commit(
+        &mut self,
+        c: IsometryMatrix3<f64>,
+        t: Instant,
+        l: &MotionLimits,
+        window: Duration,
+    ) {
+        self.past
+            .retain(|p| t.saturating_duration_since(p.until) < window && !dominated(&c, p, t, l));
+        if let Some((held, _)) = self.held.take() {
+            let p = Past {
+                target: held,
+                until: t,
+            };
+            if !dominated(&c, &p, t, l) {
+                if self.past.len() == HISTORY {
+                    // Unreachable after a passing check; the oldest binds least.
+                    self.past.pop_front();
+                }
+                self.past.push_back(p);
+            }
+        }
+        self.held = Some((c, t));
+    }
+}
+
+/// `p` can never bind again once `c` is held from `t` on: `c` moved from it within the
+/// pure rates. (`c`'s own hold ends at `t` or later, so `t` is the conservative end.)
+fn dominated(c: &IsometryMatrix3<f64>, p: &Past, t: Instant, l: &MotionLimits) -> bool {
+    let seconds = t.saturating_duration_since(p.until).as_secs_f64();
+    let (distance, angle) = apart(c, &p.target);
+    distance <= l.max_foot_speed * seconds && angle <= l.max_foot_angular_speed * seconds
+}
