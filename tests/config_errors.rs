@@ -176,3 +176,63 @@ fn missing_file_is_an_io_error_naming_the_path() {
     let err = LegConfig::from_file(std::path::Path::new("/nonexistent/leg.yaml")).unwrap_err();
     assert!(err.to_string().contains("/nonexistent/leg.yaml"), "{err}");
 }
+
+/// One parameter written twice in a section, in two spellings, is refused naming both
+/// places, whichever comes first; before, the later line silently won.
+#[test]
+fn a_parameter_given_twice_in_two_spellings_is_refused_naming_both() {
+    for (body, key, first, second) in [
+        (
+            "patient: {femur_length: 0.40}\npatient.femur_length: 0.50",
+            "patient.femur_length",
+            "`patient: {femur_length: …}`",
+            "`patient.femur_length: …`",
+        ),
+        (
+            "patient.femur_length: 0.50\npatient:\n  femur_length: 0.40",
+            "patient.femur_length",
+            "`patient.femur_length: …`",
+            "`patient: {femur_length: …}`",
+        ),
+        (
+            "calibration: {pelvis.hip_center: [0.0, 0.0, 0.0]}\n\
+             calibration.pelvis: {hip_center: [0.01, 0.0, 0.0]}",
+            "calibration.pelvis.hip_center",
+            "`calibration: {pelvis.hip_center: …}`",
+            "`calibration.pelvis: {hip_center: …}`",
+        ),
+        (
+            "calibration:\n  pelvis:\n    hip_center: [0.0, 0.0, 0.0]\n\
+             calibration.pelvis.hip_center: [0.01, 0.0, 0.0]",
+            "calibration.pelvis.hip_center",
+            "`calibration: {pelvis: {hip_center: …}}`",
+            "`calibration.pelvis.hip_center: …`",
+        ),
+        (
+            "joint_limits.knee_flexion: {upper: 2.0}\njoint_limits: {knee_flexion.upper: 2.1}",
+            "joint_limits.knee_flexion.upper",
+            "`joint_limits.knee_flexion: {upper: …}`",
+            "`joint_limits: {knee_flexion.upper: …}`",
+        ),
+    ] {
+        let err = refused(body);
+        assert_key(&err, key, "given twice in 'leg_dh: ros__parameters:'");
+        let text = err.to_string();
+        assert!(
+            text.contains(&format!("as {first} and as {second}")),
+            "{body}: {text}"
+        );
+    }
+}
+
+/// Sections still override one another (and files, and `-p`): only a repeat inside one
+/// section is refused.
+#[test]
+fn a_parameter_in_two_sections_is_an_override_not_a_repeat() {
+    let text = "/**:\n  ros__parameters:\n    patient.femur_length: 0.5\n\
+                leg_dh:\n  ros__parameters:\n    patient: {femur_length: 0.41}\n";
+    assert_eq!(LegConfig::from_yaml_str(text).unwrap().femur_length, 0.41);
+    // A key repeated in one mapping is the YAML parser's to refuse, as before.
+    let err = refused("patient:\n  femur_length: 0.4\n  femur_length: 0.5");
+    assert!(err.to_string().contains("duplicate"), "{err}");
+}

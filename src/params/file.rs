@@ -217,10 +217,13 @@ pub fn file_entries(text: &str, node: &NodeId) -> Result<Vec<(String, Yaml)>, Pa
         let Some(section) = top.get(key.as_str()) else {
             continue;
         };
+        let mut entries = Vec::new();
         match section.get("ros__parameters") {
-            Some(Yaml::Mapping(m)) => flatten("", m, 0, &mut out)?,
+            Some(Yaml::Mapping(m)) => flatten("", &mut Vec::new(), m, 0, &mut entries)?,
             _ => return Err(ParamError::invalid(key, "has no 'ros__parameters' mapping")),
         }
+        refuse_repeats(&key, &entries)?;
+        out.extend(entries.into_iter().map(|e| (e.name, e.value)));
         found = true;
     }
     if !found {
@@ -234,11 +237,21 @@ pub fn file_entries(text: &str, node: &NodeId) -> Result<Vec<(String, Yaml)>, Pa
     Ok(out)
 }
 
+/// One parameter of a section: its dotted name, its value, and the keys it was written
+/// under (`patient`, `femur_length` or `patient.femur_length`), for the error that
+/// names both places of a parameter given twice.
+struct Entry {
+    name: String,
+    value: Yaml,
+    keys: Vec<String>,
+}
+
 fn flatten(
     prefix: &str,
+    keys: &mut Vec<String>,
     m: &Mapping,
     depth: usize,
-    out: &mut Vec<(String, Yaml)>,
+    out: &mut Vec<Entry>,
 ) -> Result<(), ParamError> {
     if depth > MAX_DEPTH {
         return Err(ParamError::Malformed(format!(
@@ -251,14 +264,51 @@ fn flatten(
                 "a key under '{prefix}' is not a string"
             )));
         };
-        let key = if prefix.is_empty() {
+        let name = if prefix.is_empty() {
             k.clone()
         } else {
             format!("{prefix}.{k}")
         };
+        keys.push(k.clone());
         match v {
-            Yaml::Mapping(inner) => flatten(&key, inner, depth + 1, out)?,
-            other => out.push((key, other.clone())),
+            Yaml::Mapping(inner) => flatten(&name, keys, inner, depth + 1, out)?,
+            other => out.push(Entry {
+                name,
+                value: other.clone(),
+                keys: keys.clone(),
+            }),
+        }
+        keys.pop();
+    }
+    Ok(())
+}
+
+/// Where an entry was written, as YAML: `patient: {femur_length: …}`.
+fn place(keys: &[String]) -> String {
+    format!(
+        "{}: …{}",
+        keys.join(": {"),
+        "}".repeat(keys.len().saturating_sub(1))
+    )
+}
+
+/// Refuses a parameter written twice in one section. The YAML parser refuses a key
+/// repeated in one mapping, but not one name spelled two ways (`patient: {femur_length}`
+/// and `patient.femur_length`), where the later line would silently win.
+fn refuse_repeats(section: &str, entries: &[Entry]) -> Result<(), ParamError> {
+    let mut seen: std::collections::HashMap<&str, &Entry> =
+        std::collections::HashMap::with_capacity(entries.len());
+    for e in entries {
+        if let Some(first) = seen.insert(&e.name, e) {
+            return Err(ParamError::invalid(
+                &e.name,
+                format!(
+                    "given twice in '{section}: ros__parameters:', as `{}` and as `{}`; \
+                     give it once",
+                    place(&first.keys),
+                    place(&e.keys)
+                ),
+            ));
         }
     }
     Ok(())
