@@ -279,10 +279,20 @@ fn replay_refuses_an_output_it_cannot_write_before_writing_any() {
         ["errors.csv", "figure7_workspace.svg", "summary.json"]
     );
     // A file given as the output directory is refused.
-    let o = run(args(&bag));
+    let plain = d.join("plain");
+    std::fs::write(&plain, "").unwrap();
+    let o = run(args(&plain));
     assert_eq!(o.status.code(), Some(1));
     assert!(
         stderr(&o).contains("is a file, not a directory"),
+        "{}",
+        stderr(&o)
+    );
+    // The bag as the output directory is refused as the input it is.
+    let o = run(args(&bag));
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("would write over the bag"),
         "{}",
         stderr(&o)
     );
@@ -446,4 +456,278 @@ fn a_missing_file_is_one_line_that_states_the_os_reason_once() {
         );
         assert!(lines[0].contains("/nonexistent/"), "{}", lines[0]);
     }
+}
+
+// --- outputs that are inputs ---
+
+/// The bytes of each file, to show afterwards that a refused run left them as they were.
+fn snapshot(files: &[&Path]) -> Vec<(PathBuf, Vec<u8>)> {
+    files
+        .iter()
+        .map(|f| (f.to_path_buf(), std::fs::read(f).unwrap()))
+        .collect()
+}
+
+fn assert_unchanged(before: &[(PathBuf, Vec<u8>)]) {
+    for (f, bytes) in before {
+        assert!(
+            std::fs::read(f).unwrap() == *bytes,
+            "{} was changed",
+            f.display()
+        );
+    }
+}
+
+/// Runs `leg_dh` and checks it was refused, naming both the output and the input.
+fn refused_naming(args: &[&str], output: &str, input: &str) -> String {
+    let o = leg_dh(args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+    assert!(
+        e.contains(output) && e.contains(input) && e.contains("nothing was written"),
+        "{args:?}: {e}"
+    );
+    e
+}
+
+#[test]
+fn calibrate_refuses_an_output_that_is_one_of_its_inputs() {
+    // Before, `-o s.mcap` replaced the recording with the calibrated parameter file.
+    let d = tmp("calibrate_self");
+    let (bag, config) = session::simulated(&d);
+    std::os::unix::fs::symlink("s.mcap", d.join("link.yaml")).unwrap();
+    std::fs::hard_link(&config, d.join("hard.yaml")).unwrap();
+    let before = snapshot(&[&bag, &config]);
+    let (b, c) = (bag.to_str().unwrap(), config.to_str().unwrap());
+    for (out, input) in [
+        (bag.clone(), "the bag"),
+        (config.clone(), "--config"),
+        (d.join("link.yaml"), "the bag"),
+        (d.join("hard.yaml"), "--config"),
+        // The same file through a directory that resolves back to d.
+        (
+            d.join("..").join(d.file_name().unwrap()).join("s.mcap"),
+            "the bag",
+        ),
+    ] {
+        let out = out.to_str().unwrap();
+        let e = refused_naming(&["calibrate", b, "--config", c, "-o", out], out, input);
+        assert!(e.contains("would write over"), "{e}");
+        assert_unchanged(&before);
+    }
+    assert_eq!(names(&d), ["hard.yaml", "link.yaml", "s.mcap", "s.yaml"]);
+
+    // The figure's place in --plots is an input.
+    let plots = d.join("plots");
+    std::fs::create_dir(&plots).unwrap();
+    let figure = plots.join("knee_translations.svg");
+    std::fs::copy(&config, &figure).unwrap();
+    let before = snapshot(&[&figure]);
+    let out = d.join("patient.yaml");
+    let (f, p, o) = (
+        figure.to_str().unwrap(),
+        plots.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    refused_naming(
+        &["calibrate", b, "--config", f, "-o", o, "--plots", p],
+        "--plots",
+        f,
+    );
+    assert_unchanged(&before);
+    assert!(!out.exists());
+}
+
+#[test]
+fn urdf_refuses_to_write_over_its_config_by_any_name() {
+    let d = tmp("urdf_self");
+    let config = d.join("c.yaml");
+    std::fs::write(
+        &config,
+        "leg_dh:\n  ros__parameters:\n    patient: {femur_length: 0.45}\n",
+    )
+    .unwrap();
+    std::os::unix::fs::symlink(&config, d.join("link.urdf")).unwrap();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    let before = snapshot(&[&config]);
+    let c = config.to_str().unwrap();
+    for out in [
+        config.clone(),
+        d.join("link.urdf"),
+        d.join("sub").join("..").join("c.yaml"),
+    ] {
+        let out = out.to_str().unwrap();
+        refused_naming(&["urdf", "--config", c, "-o", out], out, c);
+        assert_unchanged(&before);
+    }
+    // Through a symlinked --config too.
+    let link = d.join("link.urdf");
+    refused_naming(
+        &["urdf", "--config", link.to_str().unwrap(), "-o", c],
+        c,
+        "--config",
+    );
+    assert_unchanged(&before);
+    assert_eq!(names(&d), ["c.yaml", "link.urdf", "sub"]);
+    // Another name is written as before.
+    let o = leg_dh(&[
+        "urdf",
+        "--config",
+        c,
+        "-o",
+        d.join("leg.urdf").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn replay_refuses_an_output_directory_that_is_or_holds_an_input() {
+    let d = tmp("replay_self");
+    let (bag, config) = session::simulated(&d);
+    let b = bag.to_str().unwrap();
+    // The config where summary.json goes, named directly and through a symlink.
+    let out = d.join("out");
+    std::fs::create_dir(&out).unwrap();
+    let held = out.join("summary.json");
+    std::fs::copy(&config, &held).unwrap();
+    std::os::unix::fs::symlink("out", d.join("link")).unwrap();
+    let before = snapshot(&[&bag, &held]);
+    for dir in [out.clone(), d.join("link")] {
+        for plots in [true, false] {
+            let dir = dir.to_str().unwrap();
+            let mut args = vec![
+                "replay",
+                b,
+                "--config",
+                held.to_str().unwrap(),
+                "--out",
+                dir,
+            ];
+            if !plots {
+                args.push("--no-plots");
+            }
+            let e = refused_naming(&args, "summary.json", "--config");
+            assert!(e.contains("would write over"), "{e}");
+            assert_unchanged(&before);
+            assert_eq!(names(&out), ["summary.json"]);
+        }
+    }
+    // A rosbag2 directory as the output, or a directory inside it.
+    let rosbag = d.join("rosbag");
+    std::fs::create_dir(&rosbag).unwrap();
+    std::fs::copy(&bag, rosbag.join("s_0.mcap")).unwrap();
+    let before = snapshot(&[&rosbag.join("s_0.mcap")]);
+    let r = rosbag.to_str().unwrap();
+    let c = config.to_str().unwrap();
+    refused_naming(&["replay", r, "--config", c, "--out", r], "is the bag", r);
+    let inner = rosbag.join("replay");
+    refused_naming(
+        &["replay", r, "--config", c, "--out", inner.to_str().unwrap()],
+        "lies inside the directory the bag",
+        r,
+    );
+    assert_unchanged(&before);
+    assert_eq!(names(&rosbag), ["s_0.mcap"]);
+    // Beside the inputs, the run writes as before.
+    let o = leg_dh(&[
+        "replay",
+        r,
+        "--config",
+        c,
+        "--out",
+        d.join("ok").to_str().unwrap(),
+        "--no-plots",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn simulate_refuses_a_bag_and_parameter_file_that_are_one_file() {
+    // Through a symlink, the bag would be renamed onto its own parameter file.
+    let d = tmp("sim_self");
+    let yaml = d.join("s.yaml");
+    std::fs::write(&yaml, "kept\n").unwrap();
+    std::os::unix::fs::symlink("s.yaml", d.join("s.mcap")).unwrap();
+    let before = snapshot(&[&yaml]);
+    let bag = d.join("s.mcap");
+    let args = [
+        "simulate",
+        "--duration",
+        "0.1",
+        "--out",
+        bag.to_str().unwrap(),
+    ];
+    refused_naming(&args, "s.mcap", "s.yaml");
+    assert_unchanged(&before);
+    assert_eq!(names(&d), ["s.mcap", "s.yaml"]);
+
+    // And the other way round: the parameter file a symlink to the bag.
+    let d = tmp("sim_self_rev");
+    let bag = d.join("s.mcap");
+    std::fs::write(&bag, "kept\n").unwrap();
+    std::os::unix::fs::symlink("s.mcap", d.join("s.yaml")).unwrap();
+    let before = snapshot(&[&bag]);
+    let args = [
+        "simulate",
+        "--duration",
+        "0.1",
+        "--out",
+        bag.to_str().unwrap(),
+    ];
+    refused_naming(&args, "s.mcap", "s.yaml");
+    assert_unchanged(&before);
+    assert_eq!(names(&d), ["s.mcap", "s.yaml"]);
+}
+
+/// Runs `leg_dh ARGS` with stdout appended to `file`, as `>> file` does.
+fn stdout_into(args: &[&str], file: &Path) -> Output {
+    let out = std::fs::OpenOptions::new().append(true).open(file).unwrap();
+    Command::new(BIN)
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn params_and_urdf_refuse_a_stdout_that_is_their_config() {
+    // Before, `params --config c.yaml >> c.yaml` appended a whole second parameter file.
+    let d = tmp("stdout_self");
+    let config = d.join("c.yaml");
+    std::fs::write(
+        &config,
+        "leg_dh:\n  ros__parameters:\n    patient: {femur_length: 0.45}\n",
+    )
+    .unwrap();
+    std::os::unix::fs::symlink("c.yaml", d.join("link.yaml")).unwrap();
+    let before = snapshot(&[&config]);
+    for name in ["c.yaml", "link.yaml"] {
+        let c = d.join(name);
+        let c = c.to_str().unwrap();
+        for args in [
+            vec!["params", "--config", c],
+            vec!["params", "--markdown", "--config", c],
+            vec!["urdf", "--config", c],
+        ] {
+            let o = stdout_into(&args, &config);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+            assert!(
+                e.contains("stdout") && e.contains(c) && e.contains("nothing was written"),
+                "{args:?}: {e}"
+            );
+            assert_unchanged(&before);
+        }
+    }
+    // Into another file, the dump is written as before.
+    let other = d.join("dump.yaml");
+    std::fs::write(&other, "").unwrap();
+    let o = stdout_into(&["params", "--config", config.to_str().unwrap()], &other);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&other)
+        .unwrap()
+        .contains("femur_length: 0.45"));
 }

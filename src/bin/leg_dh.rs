@@ -1,7 +1,7 @@
 //! `leg_dh`: the command-line edge of the library. Errors become `anyhow` reports here.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -238,7 +238,32 @@ fn one_line(e: &anyhow::Error) -> String {
     out
 }
 
+fn config_input(c: &Option<PathBuf>) -> Vec<(&'static str, &Path)> {
+    c.iter().map(|c| ("--config", c.as_path())).collect()
+}
+
+/// The files a command reads, each with the argument that names it.
+fn inputs(command: &Command) -> Vec<(&'static str, &Path)> {
+    match command {
+        Command::Fk { config: c, .. }
+        | Command::Coupling { config: c, .. }
+        | Command::Urdf { config: c, .. }
+        | Command::Params { config: c, .. } => config_input(c),
+        Command::Replay { bag, config: c, .. } => {
+            let mut v = vec![("the bag", bag.as_path())];
+            v.extend(config_input(c));
+            v
+        }
+        Command::Calibrate { bag, config, .. } => {
+            vec![("the bag", bag.as_path()), ("--config", config.as_path())]
+        }
+        Command::Node { .. } | Command::Simulate { .. } => vec![],
+    }
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
+    // Before anything is read or written: stdout redirected into an input.
+    leg_dh::cli::output::refuse_stdout_onto(&inputs(&cli.command))?;
     match cli.command {
         Command::Fk {
             config,
@@ -275,6 +300,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             out,
             no_plots,
         } => {
+            leg_dh::cli::replay::refuse_inputs(&bag, config.as_deref(), &out, !no_plots)?;
             let config = load_config(config.as_ref())?;
             let outcome = leg_dh::cli::replay::run(&bag, &config, &out, !no_plots)?;
             let s = &outcome.summary;
@@ -310,6 +336,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             leg_dh::cli::calibrate::run(&options, Stdout::new())?;
         }
         Command::Urdf { config, out } => {
+            if let (Some(path), Some(c)) = (&out, &config) {
+                leg_dh::cli::output::refuse_inputs("--out", path, &[("--config", c)])?;
+            }
             let config = load_config(config.as_ref())?;
             let text = leg_dh::urdf::to_string(&config)?;
             match out {

@@ -265,6 +265,15 @@ pub fn report(c: &Calibration) -> String {
 pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calibration> {
     // Both outputs are judged before the work and put in place together after it
     // (src/cli/output.rs): a failed run writes neither.
+    let inputs = [
+        ("the bag", o.bag.as_path()),
+        ("--config", o.config.as_path()),
+    ];
+    output::refuse_inputs("--out", &o.out, &inputs)?;
+    if let Some(d) = &o.plots {
+        output::refuse_inputs("--plots", d, &inputs)?;
+        output::refuse_inputs("--plots", &d.join(FIGURE), &inputs)?;
+    }
     let mut staged = Staged::new();
     output::check_file(&o.out)?;
     let plots = o.plots.as_ref().map(|d| staged.dir(d)).transpose()?;

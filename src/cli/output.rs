@@ -16,7 +16,7 @@
 use std::ffi::OsString;
 use std::fs::FileType;
 use std::io;
-use std::os::unix::fs::FileTypeExt;
+use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -127,6 +127,121 @@ fn file_target(path: &Path) -> Result<PathBuf, OutputError> {
         Existing::File(real) => Ok(real),
         Existing::Dir(_) => Err(refused(path, "is a directory, not a file")),
     }
+}
+
+/// Where `path` leads: symlinks resolved as far as it exists, the missing rest (an
+/// output not written yet, its new parents) appended as written.
+fn resolved(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
+    let mut head = absolute.as_path();
+    let mut rest = Vec::new();
+    loop {
+        if let Ok(real) = std::fs::canonicalize(head) {
+            return rest.iter().rev().fold(real, |p, name| p.join(name));
+        }
+        match (head.parent(), head.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_owned());
+                head = parent;
+            }
+            _ => return absolute,
+        }
+    }
+}
+
+/// Whether `a` and `b` are one existing file or directory (through symlinks and hard
+/// links alike).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(a), Ok(b)) => (a.dev(), a.ino()) == (b.dev(), b.ino()),
+        _ => false,
+    }
+}
+
+/// The refusal of an output that would change an input.
+fn overwrites(
+    output: &str,
+    relation: &str,
+    input_role: &str,
+    input: &Path,
+    via: &str,
+) -> OutputError {
+    OutputError::Refused {
+        path: output.to_owned(),
+        reason: format!(
+            "{relation} {input_role} {}{via}; a command never writes over what it reads, so \
+             nothing was written",
+            input.display()
+        ),
+    }
+}
+
+/// Refuses the output `path` (named on the command line by `role`, such as `--out`) if
+/// writing it could change an input: it is one of `inputs` (role, path) once symlinks
+/// and hard links are seen through, or it lies inside an input that is a directory (a
+/// rosbag2 bag). Called before anything is written, so a refused run writes nothing.
+pub fn refuse_inputs(role: &str, path: &Path, inputs: &[(&str, &Path)]) -> Result<(), OutputError> {
+    let target = resolved(path);
+    for (input_role, input) in inputs {
+        let real = resolved(input);
+        let plain = real == *input && target == path;
+        let (relation, via) = if same_file(path, input) || target == real {
+            let via = if target != real {
+                " (one file under two names)".to_owned()
+            } else if plain {
+                String::new()
+            } else {
+                format!(" (both are {})", real.display())
+            };
+            let dir = std::fs::metadata(input).is_ok_and(|m| m.is_dir());
+            (if dir { "is" } else { "would write over" }, via)
+        } else if std::fs::metadata(input).is_ok_and(|m| m.is_dir()) && target.starts_with(&real) {
+            let via = if plain {
+                String::new()
+            } else {
+                format!(" ({} is in {})", target.display(), real.display())
+            };
+            ("lies inside the directory", via)
+        } else {
+            continue;
+        };
+        return Err(overwrites(
+            &format!("{role} {}", path.display()),
+            relation,
+            input_role,
+            input,
+            &via,
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses to run with stdout writing into one of `inputs`: `leg_dh params --config
+/// c.yaml >> c.yaml` would append to the file being read (and with `>` the shell has
+/// emptied it before the command starts, so it would read as no file at all).
+pub fn refuse_stdout_onto(inputs: &[(&str, &Path)]) -> Result<(), OutputError> {
+    use std::os::fd::AsFd;
+    let Ok(fd) = io::stdout().as_fd().try_clone_to_owned() else {
+        return Ok(());
+    };
+    let Ok(out) = std::fs::File::from(fd).metadata() else {
+        return Ok(());
+    };
+    if !out.is_file() {
+        return Ok(());
+    }
+    for (input_role, input) in inputs {
+        if std::fs::metadata(input).is_ok_and(|m| (m.dev(), m.ino()) == (out.dev(), out.ino())) {
+            return Err(overwrites(
+                "stdout (redirected)",
+                "is",
+                input_role,
+                input,
+                " (redirected with `>`, the shell emptied it before the command started)",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A name beside `path` for its temporary: hidden, unique to this process and call.

@@ -30,20 +30,44 @@ pub struct Outcome {
     pub summary: serde_json::Value,
 }
 
+/// Refuses an `--out` directory that is, or holds where an output goes, one of the
+/// inputs (the bag, and the parameter file when one is given): nothing read is written
+/// over.
+pub fn refuse_inputs(
+    bag: &Path,
+    config: Option<&Path>,
+    out: &Path,
+    plots_on: bool,
+) -> Result<(), output::OutputError> {
+    let inputs: Vec<(&str, &Path)> = std::iter::once(("the bag", bag))
+        .chain(config.map(|c| ("--config", c)))
+        .collect();
+    output::refuse_inputs("--out", out, &inputs)?;
+    for name in names(plots_on) {
+        output::refuse_inputs("--out", &out.join(name), &inputs)?;
+    }
+    Ok(())
+}
+
+/// The files written into the output directory.
+fn names(plots_on: bool) -> impl Iterator<Item = &'static str> {
+    ["errors.csv", "summary.json"].into_iter().chain(
+        plots_on
+            .then_some(FIGURES.map(|(n, _)| n))
+            .into_iter()
+            .flatten(),
+    )
+}
+
 pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow::Result<Outcome> {
+    refuse_inputs(bag, None, out, plots_on)?;
     let measurer = config.measurer()?;
     // Everything is staged and put in place only once the whole run has succeeded
     // (src/cli/output.rs): a failure leaves no truncated CSV or half a set of figures.
     // The targets are judged before the bag is read, so a refused one costs nothing.
     let mut staged = Staged::new();
     let dir = staged.dir(out)?;
-    let names = ["errors.csv", "summary.json"].into_iter().chain(
-        plots_on
-            .then_some(FIGURES.map(|(n, _)| n))
-            .into_iter()
-            .flatten(),
-    );
-    for name in names {
+    for name in names(plots_on) {
         output::check_file(&dir.join(name))?;
     }
     let streams = read_tracking(bag, &config.tracking.bag_topics())

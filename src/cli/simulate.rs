@@ -67,6 +67,16 @@ pub fn run(options: SimOptions, bag: &Path, mut out: impl Write) -> anyhow::Resu
             bag.display()
         );
     }
+    // Through a symlink the two outputs could be one file, the bag then replaced by
+    // its parameter file.
+    output::refuse_inputs("--out", &config, &[("--out", bag)]).map_err(|_| {
+        anyhow::anyhow!(
+            "--out: {} and its parameter file {} are one file (through a symlink); \
+             nothing was written",
+            bag.display(),
+            config.display()
+        )
+    })?;
     let name = bag
         .file_name()
         .ok_or_else(|| anyhow::anyhow!("--out: {} names no file", bag.display()))?;
