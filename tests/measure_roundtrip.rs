@@ -123,12 +123,12 @@ fn build(truth: &Anatomical, side: Side, rng: &mut StdRng) -> Built {
 fn random_truth(rng: &mut StdRng) -> Anatomical {
     let d = f64::to_radians;
     let mut a = Anatomical::STRAIGHT;
-    a.set(Joint::HipFlexion, rng.gen_range(d(-20.0)..d(120.0)));
+    a.set(Joint::HipFlexion, rng.gen_range(d(-10.0)..d(120.0)));
     a.set(Joint::HipAdduction, rng.gen_range(d(-45.0)..d(30.0)));
-    a.set(Joint::HipRotation, rng.gen_range(d(-45.0)..d(40.0)));
+    a.set(Joint::HipRotation, rng.gen_range(d(-40.0)..d(40.0)));
     a.set(Joint::KneeFlexion, rng.gen_range(d(-5.0)..d(140.0)));
     a.set(Joint::KneeSliding, rng.gen_range(-0.021..0.021));
-    a.set(Joint::KneeVarus, rng.gen_range(d(-8.0)..d(8.0)));
+    a.set(Joint::KneeVarus, rng.gen_range(d(-5.0)..d(5.0)));
     a.set(Joint::KneeMedial, rng.gen_range(-0.002..0.002));
     a.set(Joint::KneeGap, rng.gen_range(0.0..0.003));
     a.set(Joint::KneeRotation, rng.gen_range(d(-35.0)..d(30.0)));

@@ -682,14 +682,70 @@ fn a_joint_limit_beyond_its_bound_is_refused_naming_the_parameter_and_the_bound(
             assert_eq!(if end == "lower" { l.lower } else { l.upper }, x);
         }
     }
-    // The knee cannot be allowed more than 15° of hyperextension (AAOS 10° and a 5°
-    // margin), nor a knee translation of a centimetre more than the paper's 21 mm.
-    let knee = RIGHT.rows[Joint::KneeFlexion.index()].limit.bound;
-    assert!((knee.lower - (-15f64).to_radians()).abs() < 1e-15);
+    // No knee translation may be allowed a centimetre more than the paper's 21 mm.
     for j in [Joint::KneeSliding, Joint::KneeMedial, Joint::KneeGap] {
         let b = RIGHT.rows[j.index()].limit.bound;
         assert!(b.lower >= -0.031 && b.upper <= 0.031, "{j}");
     }
+}
+
+/// Each revolute bound is the smallest figure its norms give for the motion, plus 10°,
+/// or 5° where only ligaments stop the joint (docs/model.md §10). The figures are the
+/// sources' own, written out here: AAOS 1965, Boone & Azen 1979 (mean), Roaas &
+/// Andersson 1982 (mean), Kapandji, Markolf et al. 1976.
+#[test]
+fn each_joint_bound_is_its_cited_norm_plus_the_margin() {
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    for (joint, lower, upper) in [
+        // Extension: AAOS 30, Boone & Azen 12, Roaas & Andersson 9. Flexion: 120, 121, 120.
+        (
+            Joint::HipFlexion,
+            -(min(&[30.0, 12.0, 9.0]) + 10.0),
+            min(&[120.0, 121.0, 120.0]) + 10.0,
+        ),
+        // Abduction: 45, 41, 39. Adduction: 30, 27, 31.
+        (
+            Joint::HipAdduction,
+            -(min(&[45.0, 41.0, 39.0]) + 10.0),
+            min(&[30.0, 27.0, 31.0]) + 10.0,
+        ),
+        // External: 45, 44, 34. Internal: 45, 44, 33.
+        (
+            Joint::HipRotation,
+            -(min(&[45.0, 44.0, 34.0]) + 10.0),
+            min(&[45.0, 44.0, 33.0]) + 10.0,
+        ),
+        // Hyperextension: AAOS up to 10, Boone & Azen 1, ligament-limited. Flexion:
+        // AAOS 135, Boone & Azen 141, Roaas & Andersson 143.
+        (
+            Joint::KneeFlexion,
+            -(min(&[10.0, 1.0]) + 5.0),
+            min(&[135.0, 141.0, 143.0]) + 10.0,
+        ),
+        // Laxity 2–4° near extension (Markolf et al.), ligament-limited.
+        (Joint::KneeVarus, -(4.0 + 5.0), 4.0 + 5.0),
+        // Kapandji at 90° of flexion: external 40°, internal 30°; ligament-limited.
+        (Joint::KneeRotation, -(40.0 + 5.0), 30.0 + 5.0),
+    ] {
+        let b = RIGHT.rows[joint.index()].limit.bound;
+        assert!(
+            (b.lower - f64::to_radians(lower)).abs() < 1e-12
+                && (b.upper - f64::to_radians(upper)).abs() < 1e-12,
+            "{joint}: bound [{}°, {}°], the norms give [{lower}°, {upper}°]",
+            b.lower.to_degrees(),
+            b.upper.to_degrees()
+        );
+    }
+    // Hand values of the rule's results, so a change to the figures above shows here too.
+    let knee = RIGHT.rows[Joint::KneeFlexion.index()].limit.bound;
+    assert!((knee.upper - 145f64.to_radians()).abs() < 1e-12);
+    // Never past AAOS's 10° of hyperextension, where Beighton's hypermobility begins.
+    assert!(knee.lower > -(10f64.to_radians()));
+    let hip = RIGHT.rows[Joint::HipRotation.index()].limit.bound;
+    assert!(
+        hip.upper < (33.0f64 + 2.0 * 8.0).to_radians(),
+        "within 2 SD of 33 ± 8°"
+    );
 }
 
 // --- the README's interface table ---

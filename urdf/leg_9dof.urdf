@@ -76,7 +76,7 @@
     <parent link="body_align_link"/>
     <child link="hip_flexion_link"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.3490658503988659" upper="2.0943951023931953" effort="0" velocity="0"/>
+    <limit lower="-0.17453292519943295" upper="2.0943951023931953" effort="0" velocity="0"/>
   </joint>
   <joint name="hip_adduction" type="revolute">
     <origin xyz="0 0 0" rpy="1.5707963267948966 -1.5707963267948966 0"/>
@@ -90,7 +90,7 @@
     <parent link="hip_adduction_link"/>
     <child link="femur"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.7853981633974483" upper="0.6981317007977318" effort="0" velocity="0"/>
+    <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
   <joint name="knee_frame" type="fixed">
     <origin xyz="0 0 0.453" rpy="-1.5707963267948966 -0 0"/>
@@ -118,7 +118,7 @@
     <parent link="knee_sliding_link"/>
     <child link="knee_varus_link"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.13962634015954636" upper="0.13962634015954636" effort="0" velocity="0"/>
+    <limit lower="-0.08726646259971647" upper="0.08726646259971647" effort="0" velocity="0"/>
   </joint>
   <joint name="knee_medial" type="prismatic">
     <origin xyz="0 0 0" rpy="1.5707963267948966 1.5707963267948966 0"/>

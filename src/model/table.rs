@@ -147,10 +147,12 @@ const fn metres(
 
 const H: f64 = FRAC_PI_2;
 
-/// A bound is the normal range of motion (the AAOS norms where they give one, else the
-/// default) with a margin: 10 deg, or 5 deg where only ligaments stop the joint (knee
-/// hyperextension, varus-valgus), which past it tear (docs/model.md §10).
-const MARGIN: &str = "AAOS normal range + 10 deg";
+// A revolute bound is the joint's normal range of motion with a margin (docs/model.md
+// §10): the normal range is the smallest figure the cited norms give for that motion
+// (AAOS 1965; the means of Boone & Azen 1979 and Roaas & Andersson 1982; Kapandji or
+// Markolf et al. 1976 where those give none), and the margin 10 deg, or 5 deg where only
+// ligaments stop the joint (knee hyperextension, varus-valgus, tibial rotation), which
+// past it tear. Each row's note names its figures.
 
 /// The right leg (docs/model.md §3.1, §4).
 pub const RIGHT: LegTable = LegTable {
@@ -179,8 +181,17 @@ pub const RIGHT: LegTable = LegTable {
             H,
             1.0,
             degrees(
-                (-20.0, 120.0, "-20 deg (extension) .. 120 deg; AAOS norms"),
-                (-40.0, 130.0, MARGIN),
+                (
+                    -10.0,
+                    120.0,
+                    "-10 deg (extension) .. 120 deg; extension Kapandji 10-20 deg active, \
+                     flexion AAOS 120 deg",
+                ),
+                (
+                    -(9.0 + 10.0),
+                    120.0 + 10.0,
+                    "extension 9 deg (Roaas & Andersson) and flexion 120 deg (AAOS) + 10 deg",
+                ),
             ),
         ),
         revolute(
@@ -192,7 +203,12 @@ pub const RIGHT: LegTable = LegTable {
             1.0,
             degrees(
                 (-45.0, 30.0, "-45 deg (abduction) .. 30 deg; AAOS norms"),
-                (-55.0, 40.0, MARGIN),
+                (
+                    -(39.0 + 10.0),
+                    27.0 + 10.0,
+                    "abduction 39 deg (Roaas & Andersson) and adduction 27 deg (Boone & \
+                     Azen) + 10 deg",
+                ),
             ),
         ),
         revolute(
@@ -203,8 +219,17 @@ pub const RIGHT: LegTable = LegTable {
             H,
             -1.0,
             degrees(
-                (-45.0, 40.0, "-45 deg (external) .. 40 deg (internal)"),
-                (-55.0, 55.0, MARGIN),
+                (
+                    -40.0,
+                    40.0,
+                    "-40 deg (external) .. 40 deg (internal); Roaas & Andersson 34 +- 7, \
+                     33 +- 8 deg",
+                ),
+                (
+                    -(34.0 + 10.0),
+                    33.0 + 10.0,
+                    "external 34 deg and internal 33 deg (Roaas & Andersson) + 10 deg",
+                ),
             ),
         ),
         revolute(
@@ -218,12 +243,15 @@ pub const RIGHT: LegTable = LegTable {
                 (
                     -5.0,
                     140.0,
-                    "-5 deg (hyperextension) .. 140 deg; 120 deg typical passive",
+                    "-5 deg (hyperextension) .. 140 deg; Kapandji 140 deg active with the \
+                     hip flexed (120 deg with it extended, 160 deg passive); \
+                     hyperextension Boone & Azen 1 +- 2 deg",
                 ),
                 (
-                    -15.0,
-                    150.0,
-                    "AAOS hyperextension 10 deg + 5 deg (ligaments); the default flexion + 10 deg",
+                    -(1.0 + 5.0),
+                    135.0 + 10.0,
+                    "hyperextension 1 deg (Boone & Azen) + 5 deg (ligaments), inside \
+                     AAOS's and Beighton's 10 deg; flexion 135 deg (AAOS) + 10 deg",
                 ),
             ),
         ),
@@ -247,11 +275,17 @@ pub const RIGHT: LegTable = LegTable {
             1.0,
             degrees(
                 (
-                    -8.0,
-                    8.0,
-                    "+-8 deg; ~0 below 10 deg flexion (anatomy, not a rule)",
+                    -5.0,
+                    5.0,
+                    "+-5 deg; in-vivo laxity 2-4 deg near extension (Markolf et al. 1976), \
+                     more in flexion",
                 ),
-                (-13.0, 13.0, "the default + 5 deg, ligament-limited"),
+                (
+                    -(4.0 + 5.0),
+                    4.0 + 5.0,
+                    "laxity 4 deg (Markolf et al. 1976) + 5 deg (ligaments); fixed, \
+                     though laxity depends on flexion",
+                ),
             ),
         ),
         prismatic(
@@ -284,8 +318,18 @@ pub const RIGHT: LegTable = LegTable {
             -H,
             -1.0,
             degrees(
-                (-35.0, 30.0, "-35 deg (external) .. 30 deg (internal)"),
-                (-45.0, 40.0, "the default + 10 deg"),
+                (
+                    -35.0,
+                    30.0,
+                    "-35 deg (external) .. 30 deg (internal); Kapandji ~0 at full \
+                     extension, 40 and 30 deg at 90 deg flexion",
+                ),
+                (
+                    -(40.0 + 5.0),
+                    30.0 + 5.0,
+                    "40 and 30 deg at 90 deg flexion (Kapandji) + 5 deg (ligaments); \
+                     fixed, though rotation depends on flexion",
+                ),
             ),
         ),
     ],

@@ -288,6 +288,21 @@ mod tests {
     }
 
     #[test]
+    fn every_joint_stays_inside_the_default_limits() {
+        let limits = crate::config::LegConfig::builtin().limits;
+        for seed in 0..8 {
+            let m = Motion::new(&mut Random::new(seed, 0), &Knee::default());
+            for i in 0..20_000 {
+                let q = m.joints(i as f64 * 0.0125);
+                for j in crate::model::Joint::ALL {
+                    let v = q[j.index()];
+                    assert!(limits.get(j).contains(v), "seed {seed}: {j} = {v}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn ranges() {
         let m = Motion::new(&mut Random::new(3, 0), &Knee::default());
         for i in 0..20_000 {
