@@ -68,6 +68,8 @@ leg_dh:
       femur_topic: "tracking/femur"   # Femur rigid body (geometry_msgs/msg/PoseStamped)
       tibia_topic: "tracking/tibia"   # Tibia rigid body (geometry_msgs/msg/PoseStamped)
       pairing_tolerance: 0.002   # Largest header-stamp difference between the three bodies of one sample (s, [0.0, 0.1])
+      workspace_radius: 5.0   # A tracked body farther than this from the tracking frame's origin is refused pose by pose (counted as outside_workspace): nothing is measured, put on /tf or learned from it. At most 100 m, beyond any tracking volume, so the rule cannot be switched off (m, [0.1, 100.0])
+      max_length_mismatch: 0.015   # A sample whose bodies imply a femur length (hip centre to condyle centre) or tibia length (the femur's condyle centre to the tibia's ankle centre) off patient.femur_length or patient.tibia_length by more than this is refused (counted per segment): a body slipped on the bone or misassigned. From 1 mm, above CT and marker error, to 0.1 m, a fifth of a segment (m, [0.001, 0.1])
     foot_target_frame: "pelvis"   # The one frame foot targets are published in: 'pelvis' (the URDF root), or the tracker's frame, which needs a fresh pelvis pose for every target
     frame_prefix: ""   # Prepended to the URDF's frame ids on /tf and in foot targets (one per leg when two run)
     publish_tf: true   # Publish the tracked leg on /tf and its fixed joints on /tf_static

@@ -11,7 +11,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::bag::TrackingTopics;
 use crate::measure::uncertainty::UncertaintyInputs;
-use crate::measure::{Calibration, Measurer, MeasurerError};
+use crate::measure::{Calibration, Measurer, MeasurerError, Plausibility};
 use crate::model::{
     Joint, JointLimits, KneeCoupling, Leg, LegError, Limit, Procedure, Side, JOINT_COUNT,
 };
@@ -111,9 +111,22 @@ pub struct TrackingConfig {
     pub tibia_topic: String,
     /// Largest stamp difference (s) between the three bodies of one sample.
     pub pairing_tolerance: f64,
+    /// Largest distance (m) of a tracked body from the tracking frame's origin.
+    pub workspace_radius: f64,
+    /// Largest difference (m) between a segment length the tracked bodies imply and the
+    /// configured one.
+    pub max_length_mismatch: f64,
 }
 
 impl TrackingConfig {
+    /// The rules a tracked sample must pass to be measured.
+    pub fn plausibility(&self) -> Plausibility {
+        Plausibility {
+            workspace_radius: self.workspace_radius,
+            max_length_mismatch: self.max_length_mismatch,
+        }
+    }
+
     /// The topics as a bag recorded in the root namespace names them.
     pub fn bag_topics(&self) -> TrackingTopics {
         let absolute = |t: &str| {
@@ -182,6 +195,8 @@ impl LegConfig {
                 femur_topic: String::new(),
                 tibia_topic: String::new(),
                 pairing_tolerance: f64::NAN,
+                workspace_radius: f64::NAN,
+                max_length_mismatch: f64::NAN,
             },
         }
     }

@@ -6,6 +6,7 @@ pub mod angles;
 mod calibration;
 pub mod pairing;
 pub mod pipeline;
+mod plausibility;
 pub mod pose;
 mod sampler;
 pub mod uncertainty;
@@ -13,6 +14,9 @@ pub mod uncertainty;
 pub use calibration::Calibration;
 pub use pairing::{Body, Paired, Pairer, SkipReason};
 pub use pipeline::{Measurement, Measurer, MeasurerError};
+pub use plausibility::{
+    Implausible, LengthMismatch, Plausibility, SegmentLengths, OUTSIDE_WORKSPACE,
+};
 pub use pose::RigidPose;
 pub use sampler::{
     Outcome, Sample, Sampler, TrackedPose, CLOCK_STEP_CONFIRM, MAX_FRAME_ID_LEN, MAX_QUEUED_BYTES,

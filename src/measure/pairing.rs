@@ -37,6 +37,9 @@ pub enum SkipReason {
     ZeroStamp(Body),
     /// Its `frame_id` is longer than [`crate::measure::MAX_FRAME_ID_LEN`].
     FrameIdTooLong(Body),
+    /// The body lies farther than the workspace radius from the tracking frame's origin
+    /// (see [`crate::measure::Plausibility`]).
+    OutsideWorkspace(Body),
     /// Dropped unpaired, the oldest of a full queue (see [`Pairer::with_limits`]).
     QueueFull(Body),
     /// Not a dropped pose: the body's stamps stepped back for good, and its pairing

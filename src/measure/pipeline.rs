@@ -12,7 +12,7 @@ use super::angles::{segment_frame, xyz};
 use super::uncertainty::UncertaintyInputs;
 use super::uncertainty::{bound, UncertaintyBound};
 use super::Calibration;
-use super::{MeasureError, RigidPose};
+use super::{MeasureError, RigidPose, SegmentLengths};
 use crate::model::coupling::CouplingError;
 use crate::model::{
     Anatomical, Joint, JointLimits, KneeCoupling, Leg, LegError, Side, JOINT_COUNT,
@@ -124,6 +124,24 @@ impl Measurer {
         a.set(Joint::KneeGap, translations[2]);
         let foot = self.leg.foot_pose(&self.leg.to_dh(&a)).translation.vector;
         (foot - m.foot_measured_w).norm()
+    }
+
+    /// The segment lengths the three bodies imply under the calibration in use, beside
+    /// the configured ones (what [`super::Plausibility::check_lengths`] judges).
+    pub fn segment_lengths(
+        &self,
+        pelvis: &RigidPose,
+        femur: &RigidPose,
+        tibia: &RigidPose,
+    ) -> SegmentLengths {
+        let c = &self.calibration;
+        let knee = femur.point(&c.condyle_center);
+        SegmentLengths {
+            femur: (pelvis.point(&c.hip_center) - knee).norm(),
+            tibia: (tibia.point(&c.ankle_center) - knee).norm(),
+            femur_configured: self.leg.femur_length(),
+            tibia_configured: self.leg.tibia_length(),
+        }
     }
 
     /// Measures one synchronized sample.

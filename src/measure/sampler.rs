@@ -4,7 +4,7 @@
 //! replay and the calibration all drive this, so a bag played live and replayed offline
 //! give the same samples.
 //!
-//! Before pairing, each pose's stamp and frame are screened, so one bad pose costs
+//! Before pairing, each pose's stamp, frame and position are screened, so one bad pose costs
 //! itself and never blocks the stream: a zero stamp (never stamped), a stamp equal to
 //! the body's previous one (sent twice) and a `frame_id` over [`MAX_FRAME_ID_LEN`] are
 //! refused; a stamp behind the body's previous one is refused as out of order, unless
@@ -13,8 +13,15 @@
 //! pose until the old stamps are reached again. The queues are bounded
 //! ([`MAX_QUEUED_POSES`], [`MAX_QUEUED_BYTES`]) so a body whose stamps run far ahead of the
 //! others cannot make them grow.
+//!
+//! The plausibility rules of [`Plausibility`] run in the same places: a body outside the
+//! workspace is refused as a pose, before it is paired (or taken as the latest pelvis by
+//! a caller); segment lengths that do not match the patient refuse the paired sample
+//! before it is measured.
 
-use super::{Body, Measurement, Measurer, Paired, Pairer, RigidPose, SkipReason};
+use super::{
+    Body, Implausible, Measurement, Measurer, Paired, Pairer, Plausibility, RigidPose, SkipReason,
+};
 
 /// Longest `frame_id` (bytes) a pose may have. Tracker frame names are short
 /// identifiers; a longer one is a corrupt or hostile message, and it would be queued
@@ -68,6 +75,8 @@ pub enum Outcome<T> {
     Measured(Box<Sample<T>>),
     /// Refused by validation, the frame check or the measurement; the reason names what.
     Invalid(String),
+    /// Valid poses, refused by a length rule of [`Plausibility`].
+    Implausible(Implausible),
     /// Left out by the caller's filter (e.g. a pose that arrived too long ago).
     Filtered,
 }
@@ -75,6 +84,7 @@ pub enum Outcome<T> {
 #[derive(Debug)]
 pub struct Sampler<T> {
     tolerance_s: f64,
+    rules: Plausibility,
     pairer: Pairer<TrackedPose<T>>,
     paired: Vec<Paired<TrackedPose<T>>>,
     /// Per body: the last accepted stamp, and the run of poses behind it (how many, the
@@ -88,9 +98,10 @@ fn pairer<T>(tolerance_s: f64) -> Pairer<T> {
 }
 
 impl<T: Clone> Sampler<T> {
-    pub fn new(pairing_tolerance_s: f64) -> Self {
+    pub fn new(pairing_tolerance_s: f64, rules: Plausibility) -> Self {
         Self {
             tolerance_s: pairing_tolerance_s,
+            rules,
             pairer: pairer(pairing_tolerance_s),
             paired: Vec::new(),
             last: [None; 3],
@@ -100,6 +111,12 @@ impl<T: Clone> Sampler<T> {
 
     pub fn tolerance(&self) -> f64 {
         self.tolerance_s
+    }
+
+    /// New plausibility thresholds, from the next pose on (queued poses stay: the rules
+    /// judge each pose and sample as it is screened or measured).
+    pub fn set_plausibility(&mut self, rules: Plausibility) {
+        self.rules = rules;
     }
 
     /// Forgets every queued pose (a tracker that restarts its stamps).
@@ -127,8 +144,8 @@ impl<T: Clone> Sampler<T> {
         self.pairer.queued_bytes()
     }
 
-    /// Why `pose` would be refused whatever its arrival (its stamp and frame alone), or
-    /// `None`. A caller with arrival times checks this before judging the stamp against
+    /// Why `pose` would be refused whatever its arrival (its stamp, frame and position
+    /// alone), or `None`. A caller with arrival times checks this before judging the stamp against
     /// the arrival, so a zero or repeated stamp is named as such.
     pub fn screen(&self, body: Body, pose: &TrackedPose<T>) -> Option<SkipReason> {
         if pose.frame_id.len() > MAX_FRAME_ID_LEN {
@@ -137,6 +154,8 @@ impl<T: Clone> Sampler<T> {
             Some(SkipReason::ZeroStamp(body))
         } else if self.last[body as usize] == Some(pose.stamp_ns) {
             Some(SkipReason::Duplicate(body))
+        } else if !self.rules.within_workspace(&pose.position) {
+            Some(SkipReason::OutsideWorkspace(body))
         } else {
             None
         }
@@ -193,7 +212,13 @@ impl<T: Clone> Sampler<T> {
                 out.push(Outcome::Filtered);
                 continue;
             }
-            out.push(measure(p.stamp_ns, [pelvis, femur, tibia], tags, measurer));
+            out.push(measure(
+                p.stamp_ns,
+                [pelvis, femur, tibia],
+                tags,
+                measurer,
+                &self.rules,
+            ));
         }
         true
     }
@@ -204,6 +229,7 @@ fn measure<T>(
     poses: [TrackedPose<T>; 3],
     tags: [T; 3],
     measurer: &Measurer,
+    rules: &Plausibility,
 ) -> Outcome<T> {
     let [pelvis, femur, tibia] = poses;
     if pelvis.frame_id != femur.frame_id || pelvis.frame_id != tibia.frame_id {
@@ -214,13 +240,20 @@ fn measure<T>(
     }
     let get =
         |b: Body, p: &TrackedPose<T>| RigidPose::from_parts(b.name(), p.position, p.orientation);
-    let result = get(Body::Pelvis, &pelvis).and_then(|pp| {
+    let bodies = get(Body::Pelvis, &pelvis).and_then(|pp| {
         let f = get(Body::Femur, &femur)?;
         let t = get(Body::Tibia, &tibia)?;
-        measurer.measure(&pp, &f, &t).map(|m| (pp, f, t, m))
+        Ok((pp, f, t))
+    });
+    let result = bodies.and_then(|(pp, f, t)| {
+        if let Some(why) = rules.check_lengths(&measurer.segment_lengths(&pp, &f, &t)) {
+            return Ok(Err(why));
+        }
+        measurer.measure(&pp, &f, &t).map(|m| Ok((pp, f, t, m)))
     });
     match result {
-        Ok((pelvis_pose, femur_pose, tibia_pose, measurement)) => {
+        Ok(Err(why)) => Outcome::Implausible(why),
+        Ok(Ok((pelvis_pose, femur_pose, tibia_pose, measurement))) => {
             Outcome::Measured(Box::new(Sample {
                 stamp_ns,
                 frame_id: pelvis.frame_id,
@@ -239,6 +272,11 @@ fn measure<T>(
 mod tests {
     use super::*;
     use crate::config::LegConfig;
+    use crate::measure::Implausible;
+
+    fn sampler(tolerance_s: f64) -> Sampler<u32> {
+        Sampler::new(tolerance_s, LegConfig::builtin().tracking.plausibility())
+    }
 
     fn pose(stamp: i64, frame: &str, z: f64) -> TrackedPose<u32> {
         TrackedPose {
@@ -252,7 +290,7 @@ mod tests {
 
     fn run(frames: [&str; 3]) -> Vec<Outcome<u32>> {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = Sampler::new(0.002);
+        let mut s = sampler(0.002);
         let (mut out, mut skipped) = (Vec::new(), Vec::new());
         for (b, (f, z)) in Body::ALL.iter().zip(frames.iter().zip([0.0, 0.0, -0.453])) {
             s.push(*b, pose(7, f, z), &m, |_| true, &mut out, &mut skipped);
@@ -327,7 +365,7 @@ mod tests {
         // Instants 0..=4 every 10 ms, then the clock steps back 1 s for instants 5..=14.
         // Each body refuses instants 5 and 6 (behind its last stamp) and restarts at 7:
         // 5 + 8 samples.
-        let mut s = Sampler::new(0.0005);
+        let mut s = sampler(0.0005);
         let at = |k: i64| {
             if k < 5 {
                 T0 + k * 10 * MS
@@ -349,7 +387,7 @@ mod tests {
         // Instant 3's pelvis is stamped 2^31 s. Femur and tibia 3, 4, 5 cannot pair with
         // it; pelvis 4 and 5 are behind it, 6 restarts the pelvis (the future pose goes
         // unpaired): samples 0..=2 and 6..=12.
-        let mut s = Sampler::new(0.0005);
+        let mut s = sampler(0.0005);
         let future = (1i64 << 31) * 1_000_000_000;
         let (measured, skipped) = stream(
             &mut s,
@@ -369,7 +407,7 @@ mod tests {
     fn a_pelvis_far_ahead_cannot_grow_the_queue() {
         // The pelvis 1000 s ahead for 5000 instants: femur and tibia go unpaired as they
         // come, the pelvis queue stops at its limit and drops the oldest.
-        let mut s = Sampler::new(0.0005);
+        let mut s = sampler(0.0005);
         let (measured, skipped) = stream(
             &mut s,
             (0..5000).map(|k| T0 + k * 10 * MS),
@@ -390,7 +428,7 @@ mod tests {
         // Pelvis and femur 1000 s ahead with 256-byte frame names: two queues of 1024
         // poses would take 2 × 1024 × (size + 256) > 512 KiB, so the byte limit holds them
         // to what fits, dropping the oldest of the longest queue.
-        let mut s = Sampler::new(0.0005);
+        let mut s = sampler(0.0005);
         let m = LegConfig::builtin().measurer().unwrap();
         let frame = "f".repeat(MAX_FRAME_ID_LEN);
         let (mut out, mut skipped) = (Vec::new(), Vec::new());
@@ -432,9 +470,71 @@ mod tests {
     }
 
     #[test]
+    fn far_bodies_are_refused_as_poses_and_mismatched_lengths_as_samples() {
+        // Instants 10 ms apart (beyond the tolerance), the straight leg in the default
+        // calibration: femur body at the hip centre, tibia body at the tibia top.
+        let m = LegConfig::builtin().measurer().unwrap();
+        let mut s = sampler(0.0005);
+        let (mut out, mut skipped) = (Vec::new(), Vec::new());
+        let mut instant = |k: i64, at: [[f64; 3]; 3]| {
+            for (b, p) in Body::ALL.iter().zip(at) {
+                let mut posed = pose(T0 + k * 10 * MS, "w", 0.0);
+                posed.position = p;
+                s.push(*b, posed, &m, |_| true, &mut out, &mut skipped);
+            }
+        };
+        let leg = |femur_z: f64, tibia_z: f64| [[0.0; 3], [0.0, 0.0, femur_z], [0.0, 0.0, tibia_z]];
+        instant(0, leg(0.0, -0.453));
+        instant(1, [[1e300, -1e300, 0.0]; 3]);
+        let mut far = leg(0.0, -0.453);
+        far[2][0] = 1e15;
+        instant(2, far);
+        // The femur 30 mm up (femur 423 mm), then the tibia 30 mm down (tibia 402 mm).
+        instant(3, leg(0.030, -0.453));
+        instant(4, leg(0.0, -0.483));
+        // 5 m from the origin is inside; 5.001 m is not.
+        instant(5, [[0.0, 3.0, 4.0], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]]);
+        instant(6, [[0.0, 3.0, 4.001], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]]);
+        s.finish(&mut skipped);
+        let kinds: Vec<&str> = out
+            .iter()
+            .map(|o| match o {
+                Outcome::Measured(_) => "measured",
+                Outcome::Implausible(why) => why.kind(),
+                Outcome::Invalid(_) | Outcome::Filtered => "other",
+            })
+            .collect();
+        assert_eq!(
+            kinds,
+            ["measured", "femur_length_mismatch", "tibia_length_mismatch", "measured"]
+        );
+        match &out[1] {
+            Outcome::Implausible(Implausible::FemurLength(l)) => {
+                assert!((l.implied - 0.423).abs() < 1e-12 && l.configured == 0.453, "{l:?}")
+            }
+            o => panic!("{o:?}"),
+        }
+        match &out[2] {
+            Outcome::Implausible(Implausible::TibiaLength(l)) => {
+                assert!((l.implied - 0.402).abs() < 1e-12 && l.configured == 0.372, "{l:?}")
+            }
+            o => panic!("{o:?}"),
+        }
+        for b in Body::ALL {
+            let far = if b == Body::Tibia { 2 } else { 1 };
+            let pelvis_6 = usize::from(b == Body::Pelvis);
+            assert_eq!(count(&skipped, SkipReason::OutsideWorkspace(b)), far + pelvis_6);
+        }
+        // Instant 2's pelvis and femur, instant 6's femur and tibia: left without partners.
+        assert_eq!(count(&skipped, SkipReason::Unpaired(Body::Pelvis)), 1);
+        assert_eq!(count(&skipped, SkipReason::Unpaired(Body::Femur)), 2);
+        assert_eq!(count(&skipped, SkipReason::Unpaired(Body::Tibia)), 1);
+    }
+
+    #[test]
     fn zero_duplicate_and_overlong_frame_poses_are_refused_by_kind() {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = Sampler::new(0.0005);
+        let mut s = sampler(0.0005);
         let (mut out, mut skipped) = (Vec::new(), Vec::new());
         let mut push =
             |s: &mut Sampler<u32>, b, p| s.push(b, p, &m, |_| true, &mut out, &mut skipped);

@@ -141,6 +141,7 @@ impl Core {
             tree,
             tracking: TrackingState::new(
                 settings.config.tracking.pairing_tolerance,
+                settings.config.tracking.plausibility(),
                 settings.node.tracking_timeout,
             ),
             settings,
@@ -175,6 +176,7 @@ impl Core {
         self.tree = tree;
         self.tracking.reconfigure(
             settings.config.tracking.pairing_tolerance,
+            settings.config.tracking.plausibility(),
             settings.node.tracking_timeout,
         );
         self.model = model;
@@ -798,6 +800,97 @@ mod tests {
         assert!(c.on_pose(Body::Pelvis, &bad, now).pelvis_tf.is_none());
         let repeated = pose(7, "world", [1.0, 2.0, 3.0], q);
         assert!(c.on_pose(Body::Pelvis, &repeated, now).pelvis_tf.is_none());
+    }
+
+    fn value<'a>(d: &'a DiagnosticArray, status: usize, key: &str) -> &'a str {
+        let v = d.status[status].values.iter().find(|v| v.key == key);
+        v.map_or("", |v| v.value.as_str())
+    }
+
+    #[test]
+    fn implausible_tracking_puts_nothing_out_and_teaches_nothing() {
+        let mut s = settings(0.02);
+        s.node.foot_target_frame = "world".into();
+        s.node.learn = true;
+        let mut c = Core::new(s, "leg_dh").unwrap();
+        let now = Instant::now();
+        // Stamps 10 ms apart, beyond the pairing tolerance: poses left without partners
+        // never pair with the next instant's.
+        const STEP: i64 = 10_000_000;
+        // The straight leg with the pelvis body at (1, 2, 3): measured, the reference.
+        track(&mut c, STEP, "world", [1.0, 2.0, 3.0], ID, now);
+        assert_eq!(c.tracking.counts.measured, 1);
+        let learned = c.learner.as_ref().unwrap().samples();
+        // The samples the poses complete, and whether the pelvis went on /tf.
+        let refused = |c: &mut Core, stamp: i64, at: [[f64; 3]; 3]| -> (usize, bool) {
+            let (mut out, mut pelvis_tf) = (0, false);
+            for (body, p) in Body::ALL.into_iter().zip(at) {
+                let o = c.on_pose(body, &pose(stamp * STEP, "world", p, ID), now);
+                pelvis_tf |= o.pelvis_tf.is_some();
+                out += o.samples.len();
+            }
+            (out, pelvis_tf)
+        };
+        let leg = |dz_femur: f64, dz_tibia: f64| {
+            [
+                [1.0, 2.0, 3.0],
+                [1.0, 2.0, 3.0 + dz_femur],
+                [1.0, 2.0, 3.0 - 0.453 + dz_tibia],
+            ]
+        };
+        // Every body 1e300 m out: three poses refused before pairing, the pelvis not taken.
+        assert_eq!(refused(&mut c, 2, [[1e300, 0.0, 1e300]; 3]), (0, false));
+        assert_eq!(c.tracking.counts.outside_workspace, 3);
+        // The pelvis taken last is still the one at (1, 2, 3): a target is placed there.
+        let t = c.on_angles(&angles(0.0), now).unwrap();
+        let p = t.pose.position;
+        assert!((p.x - 1.0).abs() < 1e-9 && (p.y - 2.0).abs() < 1e-9, "{p:?}");
+        assert!((p.z - (3.0 - 0.825)).abs() < 1e-9, "{p:?}");
+        // A tibia 1e15 m off: that pose refused; pelvis and femur find no partner.
+        let mut far = leg(0.0, 0.0);
+        far[2][2] -= 1e15;
+        let before = c.tracking.counts.clone();
+        assert_eq!(refused(&mut c, 3, far).0, 0);
+        assert_eq!(c.tracking.counts.outside_workspace, 4);
+        assert_eq!(c.tracking.counts.measured, before.measured);
+        // The femur body 30 mm up its shaft: femur length 453 − 30 mm, tibia 453 + 30 mm
+        // from the condyle centre; the femur rule names it first. Then the tibia body 30 mm
+        // down the shank, the femur where it belongs: the tibia 402 mm long. (The pelvis
+        // pose is plausible by itself and goes on /tf; the sample is what is refused.)
+        assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
+        assert_eq!(c.tracking.counts.femur_length_mismatch, 1);
+        assert!(
+            c.tracking.counts.last_fault.starts_with("femur length 423.0 mm"),
+            "{}",
+            c.tracking.counts.last_fault
+        );
+        assert_eq!(refused(&mut c, 5, leg(0.0, -0.030)).0, 0);
+        assert_eq!(c.tracking.counts.tibia_length_mismatch, 1);
+        assert!(
+            c.tracking.counts.last_fault.starts_with("tibia length 402.0 mm"),
+            "{}",
+            c.tracking.counts.last_fault
+        );
+        assert_eq!(c.tracking.counts.measured, 1);
+        assert_eq!(c.tracking.counts.rejected, 0);
+        assert_eq!(c.learner.as_ref().unwrap().samples(), learned);
+        let d = c.diagnostics(now);
+        assert_eq!(d.status[1].level, diagnostics::WARN);
+        assert_eq!(value(&d, 1, "outside_workspace"), "4");
+        assert_eq!(value(&d, 1, "femur_length_mismatch"), "1");
+        assert_eq!(value(&d, 1, "tibia_length_mismatch"), "1");
+        let kinds: Vec<_> = c.tracking_faults().into_iter().map(|(k, _)| k).collect();
+        for k in ["outside_workspace", "femur_length_mismatch", "tibia_length_mismatch"] {
+            assert!(kinds.contains(&k), "{kinds:?}");
+        }
+        // 14 mm off is within the 15 mm default: measured, with its /tf.
+        let mut out = Vec::new();
+        for (body, p) in Body::ALL.into_iter().zip(leg(0.0, -0.014)) {
+            out.extend(c.on_pose(body, &pose(6 * STEP, "world", p, ID), now).samples);
+        }
+        assert_eq!(out.len(), 1);
+        assert!(out[0].2.is_some());
+        assert_eq!(c.learner.as_ref().unwrap().samples(), learned + 1);
     }
 
     #[test]

@@ -18,7 +18,10 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 
-use crate::measure::{Body, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose};
+use crate::measure::{
+    Body, Implausible, Measurer, Outcome, Plausibility, RigidPose, Sampler, SkipReason, TrackedPose,
+    OUTSIDE_WORKSPACE,
+};
 
 /// A measured sample, ready to publish (its tags are the poses' arrival times).
 pub type Sample = crate::measure::Sample<Instant>;
@@ -51,6 +54,12 @@ pub struct TrackingCounts {
     pub frame_id_too_long: u64,
     /// Poses dropped, oldest first, from a full pairing queue.
     pub queue_full: u64,
+    /// Poses farther than `tracking.workspace_radius` from the tracking frame's origin.
+    pub outside_workspace: u64,
+    /// Samples whose bodies imply a femur or tibia length off the configured one by more
+    /// than `tracking.max_length_mismatch`.
+    pub femur_length_mismatch: u64,
+    pub tibia_length_mismatch: u64,
     /// Messages on each tracking topic that did not decode (pelvis, femur, tibia).
     pub malformed: [u64; 3],
     /// The latest time fault or malformed message ("" before any).
@@ -99,15 +108,16 @@ fn fault_kind(s: &SkipReason) -> Option<(&'static str, Body, &'static str)> {
         SkipReason::FrameIdTooLong(b) => ("frame_id_too_long", b, "frame_id longer than 256 bytes"),
         SkipReason::QueueFull(b) => ("queue_full", b, "pairing queue full, oldest pose dropped"),
         SkipReason::ClockStep(b) => ("clock_steps", b, "stamps stepped back, pairing restarted"),
+        SkipReason::OutsideWorkspace(b) => ("outside_workspace", b, OUTSIDE_WORKSPACE),
         SkipReason::Unpaired(_) => return None,
     })
 }
 
 impl TrackingState {
-    pub fn new(pairing_tolerance_s: f64, timeout_s: f64) -> Self {
+    pub fn new(pairing_tolerance_s: f64, rules: Plausibility, timeout_s: f64) -> Self {
         Self {
             timeout: Duration::from_secs_f64(timeout_s.max(0.0)),
-            sampler: Sampler::new(pairing_tolerance_s),
+            sampler: Sampler::new(pairing_tolerance_s, rules),
             last_arrival: [None; 3],
             last_stamp: [None; 3],
             newest_stamp: None,
@@ -192,12 +202,13 @@ impl TrackingState {
     }
 
     /// New parameters: pairing restarts (queued poses were paired under the old rule).
-    pub fn reconfigure(&mut self, pairing_tolerance_s: f64, timeout_s: f64) {
+    pub fn reconfigure(&mut self, pairing_tolerance_s: f64, rules: Plausibility, timeout_s: f64) {
         self.timeout = Duration::from_secs_f64(timeout_s.max(0.0));
         if pairing_tolerance_s != self.sampler.tolerance() {
-            self.sampler = Sampler::new(pairing_tolerance_s);
+            self.sampler = Sampler::new(pairing_tolerance_s, rules);
             self.last_stamp = [None; 3];
         }
+        self.sampler.set_plausibility(rules);
     }
 
     fn fresh(&self, at: Option<Instant>, now: Instant) -> bool {
@@ -282,6 +293,7 @@ impl TrackingState {
                 SkipReason::FrameIdTooLong(_) => c.frame_id_too_long += 1,
                 SkipReason::QueueFull(_) => c.queue_full += 1,
                 SkipReason::ClockStep(_) => c.clock_steps += 1,
+                SkipReason::OutsideWorkspace(_) => c.outside_workspace += 1,
             }
             if let Some((kind, body, what)) = fault_kind(s) {
                 self.fault(kind, format!("{}: {what}", body.name()), now);
@@ -289,6 +301,15 @@ impl TrackingState {
         }
         self.skipped = skipped;
         self.skipped.clear();
+    }
+
+    /// A sample refused by a length rule: counted per rule, and a fault (WARN, logged).
+    fn implausible(&mut self, why: Implausible, now: Instant) {
+        match why {
+            Implausible::FemurLength(_) => self.counts.femur_length_mismatch += 1,
+            Implausible::TibiaLength(_) => self.counts.tibia_length_mismatch += 1,
+        }
+        self.fault(why.kind(), why.to_string(), now);
     }
 
     /// One pose arrived at `at`. The samples it completed go to `out` (usually zero or
@@ -389,7 +410,9 @@ impl TrackingState {
                 self.pelvis = p.ok().map(|p| (p, frame, now));
             }
         }
-        for o in self.outcomes.drain(..) {
+        // Taken out and put back, so the buffer keeps its capacity.
+        let mut outcomes = std::mem::take(&mut self.outcomes);
+        for o in outcomes.drain(..) {
             match o {
                 Outcome::Measured(s) => {
                     self.counts.measured += 1;
@@ -403,8 +426,10 @@ impl TrackingState {
                     self.last_invalid = true;
                     self.counts.last_rejection = why;
                 }
+                Outcome::Implausible(why) => self.implausible(why, now),
             }
         }
+        self.outcomes = outcomes;
         accepted
     }
 }
@@ -413,6 +438,10 @@ impl TrackingState {
 mod tests {
     use super::*;
     use crate::config::LegConfig;
+
+    fn state() -> TrackingState {
+        TrackingState::new(0.002, LegConfig::builtin().tracking.plausibility(), 0.05)
+    }
 
     fn arrival(at: Instant, z: f64) -> (f64, Instant) {
         (z, at)
@@ -440,7 +469,7 @@ mod tests {
     #[test]
     fn a_paired_sample_is_measured_and_staleness_follows_arrivals() {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         assert!(s.is_stale(t0));
         let out = push_sample(&mut s, &m, 1_000, t0);
@@ -464,7 +493,7 @@ mod tests {
     #[test]
     fn the_next_check_is_when_the_oldest_body_goes_stale() {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         // Never seen: stale, nothing queued, nothing to wait for.
         assert_eq!(s.next_check(t0), None);
@@ -490,7 +519,7 @@ mod tests {
     #[test]
     fn invalid_poses_are_counted_not_measured() {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let mut out = Vec::new();
         s.push(Body::Pelvis, posed(1, arrival(t0, 0.0)), &m, &mut out);
@@ -507,7 +536,7 @@ mod tests {
     #[test]
     fn a_partner_that_arrived_too_long_ago_gives_no_sample() {
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let late = t0 + Duration::from_millis(100);
         let mut out = Vec::new();
@@ -554,7 +583,7 @@ mod tests {
     #[test]
     fn one_far_future_stamp_is_dropped_and_the_stream_goes_on() {
         // Instant 3's pelvis stamped 2^31 s: only that sample is lost (10 of 11).
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let future = (1i64 << 31) * 1_000_000_000;
         let stamps = |k| {
@@ -583,7 +612,7 @@ mod tests {
         // From instant 5 every stamp is 1 s earlier. Pelvis 5 and femur 5 are behind the
         // other bodies; tibia 5 agrees with them and restarts its pairing (one clock
         // step), pelvis and femur 6 follow; instant 6 pairs: 5 + 6 samples of 12.
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let stamps = |k| {
             let st = S0 + 8 * MS * k - if k >= 5 { 1000 * MS } else { 0 };
@@ -602,7 +631,7 @@ mod tests {
     fn zero_and_repeated_stamps_are_counted_and_do_not_block() {
         // Instants 0..3 unstamped, then stamped; instant 6 is sent twice.
         let m = LegConfig::builtin().measurer().unwrap();
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let at = |k: u64| t0 + Duration::from_millis(8 * k);
         let mut measured = 0;
@@ -626,7 +655,7 @@ mod tests {
         // Pelvis 1000 s ahead for instants 5..2005: every one refused as future; femur
         // and tibia keep arriving and their queues stay at a tracking_timeout's worth
         // (the pelvis is stale: nothing usable came). Back in step, instant 2005 pairs.
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         let stamps = |k| {
             let mut st = on_time(k);
@@ -650,7 +679,7 @@ mod tests {
 
     #[test]
     fn a_malformed_message_is_counted_per_body_and_warns() {
-        let mut s = TrackingState::new(0.002, 0.05);
+        let mut s = state();
         let t0 = Instant::now();
         s.malformed(Body::Femur, "Eof", t0);
         s.malformed(Body::Femur, "Eof", t0);

@@ -12,6 +12,7 @@ use crate::bag::TimedPose;
 use crate::config::LegConfig;
 use crate::measure::{
     Body, Measurement, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose,
+    OUTSIDE_WORKSPACE,
 };
 
 /// One paired, measured sample.
@@ -54,7 +55,10 @@ pub fn run(
         messages: [streams[0].len(), streams[1].len(), streams[2].len()],
         ..Counts::default()
     };
-    let mut sampler: Sampler<u64> = Sampler::new(config.tracking.pairing_tolerance);
+    let mut sampler: Sampler<u64> = Sampler::new(
+        config.tracking.pairing_tolerance,
+        config.tracking.plausibility(),
+    );
     let mut rows = Vec::with_capacity(streams[0].len());
     let (mut outcomes, mut skipped) = (Vec::new(), Vec::new());
     let mut next = [0usize; 3];
@@ -96,6 +100,9 @@ pub fn run(
                     m: s.measurement,
                 }),
                 Outcome::Invalid(why) => *counts.invalid.entry(why).or_default() += 1,
+                Outcome::Implausible(why) => {
+                    *counts.invalid.entry(why.rule().to_owned()).or_default() += 1
+                }
                 Outcome::Filtered => {}
             }
         }
@@ -122,8 +129,103 @@ fn tally(counts: &mut Counts, skipped: impl Iterator<Item = SkipReason>) {
             SkipReason::Duplicate(b) => refused(counts, b, "duplicate stamp"),
             SkipReason::ZeroStamp(b) => refused(counts, b, "zero stamp"),
             SkipReason::FrameIdTooLong(b) => refused(counts, b, "frame_id too long"),
+            SkipReason::OutsideWorkspace(b) => refused(counts, b, OUTSIDE_WORKSPACE),
             SkipReason::QueueFull(b) => counts.unpaired[b as usize] += 1,
             SkipReason::ClockStep(_) => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{Preset, Session, SimOptions, TRACKING_FRAME};
+    use nalgebra::Vector3;
+
+    /// The session's tracked poses as three bag streams, log time = stamp.
+    fn streams(session: &Session) -> [Vec<TimedPose>; 3] {
+        let mut out: [Vec<TimedPose>; 3] = Default::default();
+        for s in session.samples() {
+            for (stream, b) in out.iter_mut().zip(s.tracked) {
+                let (t, q) = (b.translation.vector, b.rotation);
+                stream.push(TimedPose {
+                    log_time_ns: s.stamp_ns as u64,
+                    stamp_ns: s.stamp_ns,
+                    frame_id: TRACKING_FRAME.into(),
+                    position: [t.x, t.y, t.z],
+                    orientation: [q.i, q.j, q.k, q.w],
+                });
+            }
+        }
+        out
+    }
+
+    fn replay(config: &LegConfig, s: &[Vec<TimedPose>; 3]) -> Replay {
+        let m = config.measurer().unwrap();
+        run(config, &m, [&s[0], &s[1], &s[2]], |_| {})
+    }
+
+    fn position(p: &TimedPose) -> Vector3<f64> {
+        Vector3::from(p.position)
+    }
+
+    fn rigid(p: &TimedPose) -> RigidPose {
+        RigidPose::from_parts("", p.position, p.orientation).unwrap()
+    }
+
+    #[test]
+    fn replay_refuses_implausible_samples_by_reason_and_keeps_the_rest() {
+        for preset in Preset::ALL {
+            let session = Session::new(SimOptions {
+                duration: 1.0,
+                ..preset.options()
+            })
+            .unwrap();
+            let config = session.config();
+            let clean = streams(&session);
+            let n = clean[0].len();
+            // The simulated patients' lengths match their configs: nothing refused.
+            let base = replay(config, &clean);
+            assert_eq!(base.rows.len(), n, "{preset:?}");
+            assert!(base.counts.invalid.is_empty(), "{:?}", base.counts.invalid);
+
+            let mut bad = clean.clone();
+            for b in 0..3 {
+                bad[b][10].position = [1e300, 0.0, -1e300];
+            }
+            bad[2][20].position[1] += 1e15;
+            // The femur body 30 mm along hip centre → condyle centre, and the tibia body
+            // 30 mm along condyle centre → ankle centre: each segment 30 mm longer.
+            let c = &config.calibration;
+            let along = |from: Vector3<f64>, to: Vector3<f64>| 0.030 * (to - from).normalize();
+            let (p, f) = (rigid(&bad[0][30]), rigid(&bad[1][30]));
+            let shift = along(p.point(&c.hip_center), f.point(&c.condyle_center));
+            bad[1][30].position = (position(&bad[1][30]) + shift).into();
+            let (f, t) = (rigid(&bad[1][40]), rigid(&bad[2][40]));
+            let shift = along(f.point(&c.condyle_center), t.point(&c.ankle_center));
+            bad[2][40].position = (position(&bad[2][40]) + shift).into();
+
+            let r = replay(config, &bad);
+            let refused: Vec<i64> = [10, 20, 30, 40].map(|i| clean[0][i].stamp_ns).into();
+            assert_eq!(r.rows.len(), n - 4, "{:?}", r.counts.invalid);
+            assert!(r.rows.iter().all(|row| !refused.contains(&row.stamp_ns)));
+            let count = |key: &str| r.counts.invalid.get(key).copied().unwrap_or(0);
+            let far = |b: &str| format!("{b}: {OUTSIDE_WORKSPACE}");
+            assert_eq!(count(&far("pelvis")), 1);
+            assert_eq!(count(&far("femur")), 1);
+            assert_eq!(count(&far("tibia")), 2);
+            let femur = r.counts.invalid.keys().find(|k| k.starts_with("femur length"));
+            let tibia = r.counts.invalid.keys().find(|k| k.starts_with("tibia length"));
+            assert_eq!(femur.map(|k| count(k)), Some(1), "{:?}", r.counts.invalid);
+            assert_eq!(tibia.map(|k| count(k)), Some(1), "{:?}", r.counts.invalid);
+            assert_eq!(r.counts.invalid.len(), 5, "{:?}", r.counts.invalid);
+            // Instant 20's pelvis and femur lost their tibia.
+            assert_eq!(r.counts.unpaired, [1, 1, 0]);
+            // What was measured is what the clean replay measured.
+            let same = base.rows.iter().filter(|row| !refused.contains(&row.stamp_ns));
+            for (a, b) in same.zip(&r.rows) {
+                assert_eq!(a.m, b.m);
+            }
         }
     }
 }
