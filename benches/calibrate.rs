@@ -39,7 +39,10 @@ fn session() -> (LegConfig, Vec<Sample<()>>) {
     let session = Session::new(options).expect("simulated session");
     let config = session.config().clone();
     let measurer = config.measurer().expect("session config");
-    let mut sampler: Sampler<()> = Sampler::new(config.tracking.pairing_tolerance);
+    let mut sampler: Sampler<()> = Sampler::new(
+        config.tracking.pairing_tolerance,
+        config.tracking.plausibility(),
+    );
     let (mut out, mut skipped) = (Vec::new(), Vec::new());
     for s in session.samples() {
         for (body, pose) in Body::ALL.into_iter().zip(s.tracked) {

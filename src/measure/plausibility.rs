@@ -31,14 +31,15 @@ impl Plausibility {
     /// Whether a body at `position` lies within the workspace. A non-finite position is
     /// left to the pose's own validation, which names it as such.
     pub fn within_workspace(&self, position: &[f64; 3]) -> bool {
-        !(Vector3::from(*position).norm() > self.workspace_radius)
+        let r = Vector3::from(*position).norm();
+        r.is_nan() || r <= self.workspace_radius
     }
 
     /// The first length rule `lengths` break, or `None`.
     pub fn check_lengths(&self, lengths: &SegmentLengths) -> Option<Implausible> {
         let over = |implied: f64, configured: f64| {
             let d = implied - configured;
-            (!(d.abs() <= self.max_length_mismatch)).then_some(LengthMismatch {
+            (d.is_nan() || d.abs() > self.max_length_mismatch).then_some(LengthMismatch {
                 implied,
                 configured,
                 limit: self.max_length_mismatch,
@@ -140,7 +141,10 @@ mod tests {
             femur_configured: 0.453,
             tibia_configured: 0.372,
         };
-        assert_eq!(RULES.check_lengths(&l(0.453 + 0.0149, 0.372 - 0.0149)), None);
+        assert_eq!(
+            RULES.check_lengths(&l(0.453 + 0.0149, 0.372 - 0.0149)),
+            None
+        );
         let e = RULES.check_lengths(&l(0.483, 0.372)).unwrap();
         assert_eq!(e.kind(), "femur_length_mismatch");
         assert!(

@@ -493,8 +493,14 @@ mod tests {
         instant(3, leg(0.030, -0.453));
         instant(4, leg(0.0, -0.483));
         // 5 m from the origin is inside; 5.001 m is not.
-        instant(5, [[0.0, 3.0, 4.0], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]]);
-        instant(6, [[0.0, 3.0, 4.001], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]]);
+        instant(
+            5,
+            [[0.0, 3.0, 4.0], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]],
+        );
+        instant(
+            6,
+            [[0.0, 3.0, 4.001], [0.0, 3.0, 4.0], [0.0, 3.0, 4.0 - 0.453]],
+        );
         s.finish(&mut skipped);
         let kinds: Vec<&str> = out
             .iter()
@@ -506,24 +512,38 @@ mod tests {
             .collect();
         assert_eq!(
             kinds,
-            ["measured", "femur_length_mismatch", "tibia_length_mismatch", "measured"]
+            [
+                "measured",
+                "femur_length_mismatch",
+                "tibia_length_mismatch",
+                "measured"
+            ]
         );
         match &out[1] {
             Outcome::Implausible(Implausible::FemurLength(l)) => {
-                assert!((l.implied - 0.423).abs() < 1e-12 && l.configured == 0.453, "{l:?}")
+                assert!(
+                    (l.implied - 0.423).abs() < 1e-12 && l.configured == 0.453,
+                    "{l:?}"
+                )
             }
             o => panic!("{o:?}"),
         }
         match &out[2] {
             Outcome::Implausible(Implausible::TibiaLength(l)) => {
-                assert!((l.implied - 0.402).abs() < 1e-12 && l.configured == 0.372, "{l:?}")
+                assert!(
+                    (l.implied - 0.402).abs() < 1e-12 && l.configured == 0.372,
+                    "{l:?}"
+                )
             }
             o => panic!("{o:?}"),
         }
         for b in Body::ALL {
             let far = if b == Body::Tibia { 2 } else { 1 };
             let pelvis_6 = usize::from(b == Body::Pelvis);
-            assert_eq!(count(&skipped, SkipReason::OutsideWorkspace(b)), far + pelvis_6);
+            assert_eq!(
+                count(&skipped, SkipReason::OutsideWorkspace(b)),
+                far + pelvis_6
+            );
         }
         // Instant 2's pelvis and femur, instant 6's femur and tibia: left without partners.
         assert_eq!(count(&skipped, SkipReason::Unpaired(Body::Pelvis)), 1);

@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 
 use crate::measure::{
-    Body, Implausible, Measurer, Outcome, Plausibility, RigidPose, Sampler, SkipReason, TrackedPose,
-    OUTSIDE_WORKSPACE,
+    Body, Implausible, Measurer, Outcome, Plausibility, RigidPose, Sampler, SkipReason,
+    TrackedPose, OUTSIDE_WORKSPACE,
 };
 
 /// A measured sample, ready to publish (its tags are the poses' arrival times).

@@ -190,8 +190,8 @@ mod tests {
             assert!(base.counts.invalid.is_empty(), "{:?}", base.counts.invalid);
 
             let mut bad = clean.clone();
-            for b in 0..3 {
-                bad[b][10].position = [1e300, 0.0, -1e300];
+            for stream in bad.iter_mut() {
+                stream[10].position = [1e300, 0.0, -1e300];
             }
             bad[2][20].position[1] += 1e15;
             // The femur body 30 mm along hip centre → condyle centre, and the tibia body
@@ -214,15 +214,26 @@ mod tests {
             assert_eq!(count(&far("pelvis")), 1);
             assert_eq!(count(&far("femur")), 1);
             assert_eq!(count(&far("tibia")), 2);
-            let femur = r.counts.invalid.keys().find(|k| k.starts_with("femur length"));
-            let tibia = r.counts.invalid.keys().find(|k| k.starts_with("tibia length"));
+            let femur = r
+                .counts
+                .invalid
+                .keys()
+                .find(|k| k.starts_with("femur length"));
+            let tibia = r
+                .counts
+                .invalid
+                .keys()
+                .find(|k| k.starts_with("tibia length"));
             assert_eq!(femur.map(|k| count(k)), Some(1), "{:?}", r.counts.invalid);
             assert_eq!(tibia.map(|k| count(k)), Some(1), "{:?}", r.counts.invalid);
             assert_eq!(r.counts.invalid.len(), 5, "{:?}", r.counts.invalid);
             // Instant 20's pelvis and femur lost their tibia.
             assert_eq!(r.counts.unpaired, [1, 1, 0]);
             // What was measured is what the clean replay measured.
-            let same = base.rows.iter().filter(|row| !refused.contains(&row.stamp_ns));
+            let same = base
+                .rows
+                .iter()
+                .filter(|row| !refused.contains(&row.stamp_ns));
             for (a, b) in same.zip(&r.rows) {
                 assert_eq!(a.m, b.m);
             }
