@@ -77,3 +77,42 @@ fn knee_curve_updates_do_not_allocate() {
     // Fixed arrays for at most MAX_KNOTS knots: normal matrix, priors, sums, counts.
     assert!(std::mem::size_of::<KneeCurves>() < 16 * 8 * MAX_KNOTS);
 }
+
+#[test]
+fn gated_knee_curve_updates_do_not_allocate() {
+    let knots: Vec<f64> = (0..15)
+        .map(|k| (-5.0 + 10.0 * k as f64).to_radians())
+        .collect();
+    let prior = vec![0.0; knots.len()];
+    let mut curves = KneeCurves::new(&knots, [&prior, &prior, &prior])
+        .unwrap()
+        .with_bounds([0.05, 0.02, 0.02])
+        .unwrap();
+    for i in 0..2_000 {
+        let f = 2.4 * (i as f64 * 0.37).sin().abs();
+        curves.update(f, [0.01 * f, 0.0005, 0.001]);
+    }
+    let reference = curves.estimate();
+    let before = allocations();
+    curves.set_gate(&reference, 0.005);
+    for i in 0..10_000 {
+        // Every tenth an outlier: 20 mm off, or 1e8 m.
+        let f = 2.4 * (i as f64 * 0.37).sin().abs();
+        let off = match i % 20 {
+            0 => 0.02,
+            10 => 1e8,
+            _ => 0.0,
+        };
+        curves.update(f, [0.01 * f + off, 0.0005, 0.001]);
+    }
+    let after = allocations();
+    assert_eq!(
+        after - before,
+        0,
+        "allocations in a gate and 10,000 gated updates"
+    );
+    assert_eq!(
+        (curves.samples(), curves.outliers()),
+        (2_000 + 9_000, 1_000)
+    );
+}

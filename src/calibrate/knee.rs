@@ -89,8 +89,21 @@ pub struct KneeCurves {
     above: u64,
     samples: u64,
     rejected: u64,
+    /// Largest |sliding|, |medial|, |gap| a sample may have (m); beyond, an outlier.
+    bounds: [f64; 3],
+    gate: Option<Gate>,
+    outliers: u64,
     lo: f64,
     hi: f64,
+}
+
+/// The curves new samples are judged against: a sample whose translations lie farther
+/// than `radius` from them (at its flexion, where the data determined them) is an outlier.
+#[derive(Debug, Clone, PartialEq)]
+struct Gate {
+    values: [[f64; MAX_KNOTS]; 3],
+    determined: [bool; MAX_KNOTS],
+    radius: f64,
 }
 
 /// The fitted curves and how much data stands behind them.
@@ -107,6 +120,9 @@ pub struct KneeEstimate {
     pub samples: u64,
     /// Samples ignored for a non-finite value.
     pub rejected: u64,
+    /// Samples refused as outliers: a translation beyond the bounds, or beyond the gate's
+    /// radius from the gate's curves (see [`KneeCurves::set_gate`]).
+    pub outliers: u64,
     /// Samples that weigh on each knot (inside its two neighbouring intervals, or beyond
     /// an end knot).
     pub per_knot_samples: Vec<u64>,
@@ -195,6 +211,9 @@ impl KneeCurves {
             above: 0,
             samples: 0,
             rejected: 0,
+            bounds: [f64::INFINITY; 3],
+            gate: None,
+            outliers: 0,
             lo: f64::INFINITY,
             hi: f64::NEG_INFINITY,
         }
@@ -217,34 +236,126 @@ impl KneeCurves {
         self.prior_weight
     }
 
-    /// Forgets every sample; knots, prior and weight stay.
+    /// Largest |sliding|, |medial| and |gap| (m) a sample may have: what no curve the
+    /// caller could use reaches. A sample beyond is an outlier. Default: no bound.
+    pub fn with_bounds(mut self, bounds: [f64; 3]) -> Result<Self, CalibrationError> {
+        if let Some(b) = bounds.iter().find(|b| b.is_nan() || **b <= 0.0) {
+            return Err(CalibrationError::Bound(*b));
+        }
+        self.bounds = bounds;
+        Ok(self)
+    }
+
+    /// From now on, a sample whose translations lie farther than `radius` (m, Euclidean
+    /// over the three) from `reference`'s curves at its flexion is an outlier, counted
+    /// and left out. Only where `reference`'s knots are data-determined: elsewhere its
+    /// values are the prior's, which the patient may be far from. `reference` must be an
+    /// estimate on these knots (otherwise, and for a radius that is not positive, the gate
+    /// is cleared).
+    pub fn set_gate(&mut self, reference: &KneeEstimate, radius: f64) {
+        let m = self.len;
+        if reference.knots[..] != self.knots[..m]
+            || reference.prior_only.len() != m
+            || reference.curves.iter().any(|c| c.len() != m)
+            || radius.is_nan()
+            || radius <= 0.0
+        {
+            self.gate = None;
+            return;
+        }
+        let mut g = Gate {
+            values: [[0.0; MAX_KNOTS]; 3],
+            determined: [false; MAX_KNOTS],
+            radius,
+        };
+        for (out, curve) in g.values.iter_mut().zip(&reference.curves) {
+            out[..m].copy_from_slice(curve);
+        }
+        for (d, prior_only) in g.determined.iter_mut().zip(&reference.prior_only) {
+            *d = !prior_only;
+        }
+        self.gate = Some(g);
+    }
+
+    /// No gate: every finite sample within the bounds is taken.
+    pub fn clear_gate(&mut self) {
+        self.gate = None;
+    }
+
+    pub fn has_gate(&self) -> bool {
+        self.gate.is_some()
+    }
+
+    /// Forgets every sample; knots, prior, weight, bounds and gate stay.
     pub fn reset(&mut self) {
+        let (bounds, gate) = (self.bounds, self.gate.take());
         *self = Self::empty(self.len, self.knots, self.prior, self.prior_weight);
+        self.bounds = bounds;
+        self.gate = gate;
+    }
+
+    /// The two knots a sample at `flexion` weighs on and their hat weights; beyond an end
+    /// knot the curve is flat, so the sample weighs on that knot alone.
+    fn locate(&self, flexion: f64) -> (usize, f64, f64) {
+        let last = self.len - 1;
+        if flexion < self.knots[0] {
+            (0, 1.0, 0.0)
+        } else if flexion > self.knots[last] {
+            (last - 1, 0.0, 1.0)
+        } else {
+            // Interval k holds knots[k] ≤ flexion ≤ knots[k + 1].
+            let k = self.knots[1..last].partition_point(|&x| x <= flexion);
+            let t = (flexion - self.knots[k]) / (self.knots[k + 1] - self.knots[k]);
+            (k, 1.0 - t, t)
+        }
+    }
+
+    /// Whether a located sample is an outlier: beyond the bounds, or beyond the gate.
+    fn is_outlier(&self, (k, w0, w1): (usize, f64, f64), translations: &[f64; 3]) -> bool {
+        if translations
+            .iter()
+            .zip(self.bounds)
+            .any(|(t, b)| t.abs() > b)
+        {
+            return true;
+        }
+        let Some(g) = &self.gate else { return false };
+        let determined = (w0 == 0.0 || g.determined[k]) && (w1 == 0.0 || g.determined[k + 1]);
+        if !determined {
+            return false;
+        }
+        let sq: f64 = translations
+            .iter()
+            .zip(&g.values)
+            .map(|(t, v)| {
+                let r = t - (w0 * v[k] + w1 * v[k + 1]);
+                r * r
+            })
+            .sum();
+        sq > g.radius * g.radius
     }
 
     /// Adds one sample: knee flexion (rad) and the measured sliding, medial and gap (m).
-    /// A sample with a non-finite value is ignored and counted.
+    /// A sample with a non-finite value is ignored and counted; an outlier (see
+    /// [`with_bounds`](Self::with_bounds), [`set_gate`](Self::set_gate)) likewise.
     pub fn update(&mut self, flexion: f64, translations: [f64; 3]) {
         if !(flexion.is_finite() && translations.iter().all(|v| v.is_finite())) {
             self.rejected += 1;
             return;
         }
-        let last = self.len - 1;
-        // The two knots the sample weighs on and their hat weights; beyond an end knot
-        // the curve is flat, so the sample weighs on that knot alone.
-        let (k, w0, w1) = if flexion < self.knots[0] {
+        let at = self.locate(flexion);
+        if self.is_outlier(at, &translations) {
+            self.outliers += 1;
+            return;
+        }
+        let (k, w0, w1) = at;
+        if flexion < self.knots[0] {
             self.below += 1;
-            (0, 1.0, 0.0)
-        } else if flexion > self.knots[last] {
+        } else if flexion > self.knots[self.len - 1] {
             self.above += 1;
-            (last - 1, 0.0, 1.0)
         } else {
-            // Interval k holds knots[k] ≤ flexion ≤ knots[k + 1].
-            let k = self.knots[1..last].partition_point(|&x| x <= flexion);
             self.per_interval[k] += 1;
-            let t = (flexion - self.knots[k]) / (self.knots[k + 1] - self.knots[k]);
-            (k, 1.0 - t, t)
-        };
+        }
         self.diag[k] += w0 * w0;
         self.diag[k + 1] += w1 * w1;
         self.off[k] += w0 * w1;
@@ -272,6 +383,11 @@ impl KneeCurves {
     /// Samples ignored for a non-finite value.
     pub fn rejected(&self) -> u64 {
         self.rejected
+    }
+
+    /// Samples refused as outliers.
+    pub fn outliers(&self) -> u64 {
+        self.outliers
     }
 
     /// Smallest and largest flexion sampled (rad).
@@ -362,6 +478,7 @@ impl KneeCurves {
             coverage: self.coverage(),
             samples: self.samples,
             rejected: self.rejected,
+            outliers: self.outliers,
             per_knot_samples: self.per_knot[..m].to_vec(),
             per_interval_samples: self.per_interval[..m - 1].to_vec(),
             outside: (self.below, self.above),
@@ -436,5 +553,48 @@ mod tests {
         assert_eq!(curves.samples(), 0);
         assert_eq!(curves.coverage(), None);
         assert_eq!(curves.estimate().curves[0], vec![0.0; 3]);
+    }
+
+    #[test]
+    fn outliers_beyond_the_bounds_or_the_gate_are_counted_and_left_out() {
+        let mut curves = KneeCurves::new(&[0.0, 1.0, 2.0], zeros())
+            .unwrap()
+            .with_bounds([0.05, 0.02, 0.02])
+            .unwrap();
+        assert!(curves.clone().with_bounds([0.05, 0.0, 0.02]).is_err());
+        // Beyond a bound: out, whatever the gate.
+        curves.update(0.5, [0.0, 0.021, 0.0]);
+        curves.update(0.5, [1e8, 0.0, 0.0]);
+        assert_eq!((curves.samples(), curves.outliers()), (0, 2));
+        // Data on knots 0 and 1 only (knot 2 stays prior-dominated), all at 1 mm.
+        for _ in 0..100 {
+            curves.update(0.0, [0.001, 0.0, 0.0]);
+            curves.update(1.0, [0.001, 0.0, 0.0]);
+        }
+        let e = curves.estimate();
+        assert_eq!(e.prior_only, vec![false, false, true]);
+        curves.set_gate(&e, 0.002);
+        assert!(curves.has_gate());
+        let before = curves.samples();
+        // Within 2 mm of the fit (≈ 1 mm) on the determined interval: taken.
+        curves.update(0.5, [0.0025, 0.0, 0.0]);
+        // 3 mm off in the medial translation: out.
+        curves.update(0.5, [0.001, 0.003, 0.0]);
+        // On the interval to the prior-dominated knot the gate does not judge.
+        curves.update(1.5, [0.0, 0.0, 0.015]);
+        assert_eq!(curves.samples(), before + 2);
+        assert_eq!(curves.outliers(), 3);
+        assert_eq!(curves.estimate().outliers, 3);
+        // A reset forgets the samples and the count, keeps the bounds and the gate.
+        curves.reset();
+        curves.update(0.5, [0.01, 0.0, 0.0]);
+        curves.update(0.5, [0.06, 0.0, 0.0]);
+        assert_eq!((curves.samples(), curves.outliers()), (0, 2));
+        // An estimate on other knots clears the gate rather than judge by it.
+        let other = KneeCurves::new(&[0.0, 2.0], [&[0.0; 2], &[0.0; 2], &[0.0; 2]])
+            .unwrap()
+            .estimate();
+        curves.set_gate(&other, 0.002);
+        assert!(!curves.has_gate());
     }
 }

@@ -92,6 +92,8 @@ pub enum CalibrationError {
     PriorNotFinite { curve: &'static str },
     #[error("knee prior weight must be finite and > 0 (got {0})")]
     PriorWeight(f64),
+    #[error("knee translation bound must be > 0 m (got {0})")]
+    Bound(f64),
     #[error("no knee flexion samples")]
     NoFlexion,
     #[error(
