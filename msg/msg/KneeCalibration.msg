@@ -29,5 +29,14 @@ geometry_msgs/Point hip_center       # m
 float64 hip_rms_residual             # m
 float64 hip_range_of_motion          # rad
 
-# Empty when ~/apply_calibration would be accepted; else what is missing.
+# Samples the knee curves refused as outliers since they (re)started: a translation outside
+# the coupling.*_knots ranges, or, where the data determine the curves, more than 8 noise levels
+# (hypot(uncertainty.k_c, uncertainty.k_xz)) from the last estimate.
+uint64 outliers
+
+# True when ~/apply_calibration would be accepted: enough motion, every value within its
+# parameter's range, and each curve's residual RMS within 3 noise levels.
+bool applicable
+
+# Empty when applicable; else why not.
 string status

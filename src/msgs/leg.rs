@@ -181,6 +181,8 @@ pub struct KneeCalibration {
     pub hip_center: Point,
     pub hip_rms_residual: f64,
     pub hip_range_of_motion: f64,
+    pub outliers: u64,
+    pub applicable: bool,
     pub status: String,
 }
 ros_message!(
@@ -204,6 +206,8 @@ ros_message!(
         ("hip_center", "geometry_msgs/Point"),
         ("hip_rms_residual", "float64"),
         ("hip_range_of_motion", "float64"),
+        ("outliers", "uint64"),
+        ("applicable", "bool"),
         ("status", "string"),
     ]
 );

@@ -465,9 +465,11 @@ impl Core {
                 ),
                 diagnostics::calibration_status(
                     &self.name,
-                    self.learner
-                        .as_ref()
-                        .map(|l| (l.samples(), self.calibration_request().map(|_| ()))),
+                    self.learner.as_ref().map(|l| diagnostics::Learning {
+                        samples: l.samples(),
+                        outliers: l.outliers(),
+                        applicable: self.calibration_request().map(|_| ()),
+                    }),
                 ),
             ],
         )
@@ -617,20 +619,20 @@ mod tests {
         track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
         c.on_angles(&angles(0.0), now).unwrap();
         c.target_sent(true);
-        // 100 m away and turned half a turn about z.
+        // 1.5 m away (inside the 5 m workspace) and turned half a turn about z.
         let t1 = sec(now, 1);
         track(
             &mut c,
             2,
             "world",
-            [101.0, 2.0, 3.0],
+            [-0.5, 2.0, 3.0],
             [0.0, 0.0, 1.0, 0.0],
             t1,
         );
         let e = c.on_angles(&angles(0.0), t1).unwrap_err();
         match e {
             super::super::commands::Rejection::Step { distance, .. } => {
-                assert!((distance - 100.0).abs() < 1e-9, "{distance}")
+                assert!((distance - 1.5).abs() < 1e-9, "{distance}")
             }
             e => panic!("{e}"),
         }
@@ -844,7 +846,10 @@ mod tests {
         // The pelvis taken last is still the one at (1, 2, 3): a target is placed there.
         let t = c.on_angles(&angles(0.0), now).unwrap();
         let p = t.pose.position;
-        assert!((p.x - 1.0).abs() < 1e-9 && (p.y - 2.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p.x - 1.0).abs() < 1e-9 && (p.y - 2.0).abs() < 1e-9,
+            "{p:?}"
+        );
         assert!((p.z - (3.0 - 0.825)).abs() < 1e-9, "{p:?}");
         // A tibia 1e15 m off: that pose refused; pelvis and femur find no partner.
         let mut far = leg(0.0, 0.0);
@@ -860,14 +865,20 @@ mod tests {
         assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
         assert_eq!(c.tracking.counts.femur_length_mismatch, 1);
         assert!(
-            c.tracking.counts.last_fault.starts_with("femur length 423.0 mm"),
+            c.tracking
+                .counts
+                .last_fault
+                .starts_with("femur length 423.0 mm"),
             "{}",
             c.tracking.counts.last_fault
         );
         assert_eq!(refused(&mut c, 5, leg(0.0, -0.030)).0, 0);
         assert_eq!(c.tracking.counts.tibia_length_mismatch, 1);
         assert!(
-            c.tracking.counts.last_fault.starts_with("tibia length 402.0 mm"),
+            c.tracking
+                .counts
+                .last_fault
+                .starts_with("tibia length 402.0 mm"),
             "{}",
             c.tracking.counts.last_fault
         );
@@ -880,13 +891,20 @@ mod tests {
         assert_eq!(value(&d, 1, "femur_length_mismatch"), "1");
         assert_eq!(value(&d, 1, "tibia_length_mismatch"), "1");
         let kinds: Vec<_> = c.tracking_faults().into_iter().map(|(k, _)| k).collect();
-        for k in ["outside_workspace", "femur_length_mismatch", "tibia_length_mismatch"] {
+        for k in [
+            "outside_workspace",
+            "femur_length_mismatch",
+            "tibia_length_mismatch",
+        ] {
             assert!(kinds.contains(&k), "{kinds:?}");
         }
         // 14 mm off is within the 15 mm default: measured, with its /tf.
         let mut out = Vec::new();
         for (body, p) in Body::ALL.into_iter().zip(leg(0.0, -0.014)) {
-            out.extend(c.on_pose(body, &pose(6 * STEP, "world", p, ID), now).samples);
+            out.extend(
+                c.on_pose(body, &pose(6 * STEP, "world", p, ID), now)
+                    .samples,
+            );
         }
         assert_eq!(out.len(), 1);
         assert!(out[0].2.is_some());
@@ -919,7 +937,7 @@ mod tests {
         let d = c.diagnostics(now);
         assert_eq!(d.status[2].name, "leg_dh: calibration");
         assert!(
-            d.status[2].message.contains("not applicable yet"),
+            d.status[2].message.contains("not applicable: "),
             "{}",
             d.status[2].message
         );

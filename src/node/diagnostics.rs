@@ -257,34 +257,51 @@ pub fn tracking_status(
     }
 }
 
+/// How far the learning is, for [`calibration_status`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Learning {
+    /// Tracking samples learned from.
+    pub samples: u64,
+    /// Samples the knee curves refused as outliers.
+    pub outliers: u64,
+    /// Whether the estimate can be applied, or why not.
+    pub applicable: Result<(), String>,
+}
+
 /// The calibration status: learning off, or how far the learning is (OK either way:
 /// an estimate that cannot be applied yet is not a fault).
-pub fn calibration_status(
-    node: &str,
-    learning: Option<(u64, Result<(), String>)>,
-) -> DiagnosticStatus {
+pub fn calibration_status(node: &str, learning: Option<Learning>) -> DiagnosticStatus {
     let (message, values) = match learning {
         None => (
             "learning off (coupling.learn false)".to_owned(),
             vec![kv("learning", false)],
         ),
-        Some((n, Ok(_))) => (
-            format!("learning: {n} samples; the estimate can be applied (~/apply_calibration)"),
-            vec![
+        Some(Learning {
+            samples: n,
+            outliers,
+            applicable,
+        }) => {
+            let mut values = vec![
                 kv("learning", true),
                 kv("samples", n),
-                kv("applicable", true),
-            ],
-        ),
-        Some((n, Err(why))) => (
-            format!("learning: {n} samples; not applicable yet: {why}"),
-            vec![
-                kv("learning", true),
-                kv("samples", n),
-                kv("applicable", false),
-                kv("missing", why),
-            ],
-        ),
+                kv("outliers", outliers),
+                kv("applicable", applicable.is_ok()),
+            ];
+            let message = match applicable {
+                Ok(()) => format!(
+                    "learning: {n} samples, {outliers} outliers; the estimate can be applied \
+                     (~/apply_calibration)"
+                ),
+                Err(why) => {
+                    let m = format!(
+                        "learning: {n} samples, {outliers} outliers; not applicable: {why}"
+                    );
+                    values.push(kv("missing", why));
+                    m
+                }
+            };
+            (message, values)
+        }
     };
     DiagnosticStatus {
         level: OK,
