@@ -145,6 +145,7 @@ impl Core {
             tree,
             tracking: TrackingState::new(
                 settings.config.tracking.pairing_tolerance,
+                settings.config.tracking.plausibility(),
                 settings.node.tracking_timeout,
             ),
             settings,
@@ -180,6 +181,7 @@ impl Core {
         self.tree = tree;
         self.tracking.reconfigure(
             settings.config.tracking.pairing_tolerance,
+            settings.config.tracking.plausibility(),
             settings.node.tracking_timeout,
         );
         self.model = model;
@@ -488,9 +490,11 @@ impl Core {
                 ),
                 diagnostics::calibration_status(
                     &self.name,
-                    self.learner
-                        .as_ref()
-                        .map(|l| (l.samples(), self.calibration_request().map(|_| ()))),
+                    self.learner.as_ref().map(|l| diagnostics::Learning {
+                        samples: l.samples(),
+                        outliers: l.outliers(),
+                        applicable: self.calibration_request().map(|_| ()),
+                    }),
                 ),
             ],
         )
@@ -668,20 +672,20 @@ mod tests {
         track(&mut c, 1, "world", [1.0, 2.0, 3.0], ID, now);
         c.on_angles(&stamped(angles(0.0), now), now).unwrap();
         c.target_sent(true);
-        // 100 m away and turned half a turn about z.
+        // 1.5 m away (inside the 5 m workspace) and turned half a turn about z.
         let t1 = sec(now, 1);
         track(
             &mut c,
             2,
             "world",
-            [101.0, 2.0, 3.0],
+            [-0.5, 2.0, 3.0],
             [0.0, 0.0, 1.0, 0.0],
             t1,
         );
         let e = c.on_angles(&stamped(angles(0.0), t1), t1).unwrap_err();
         match e {
             super::super::commands::Rejection::Step { distance, .. } => {
-                assert!((distance - 100.0).abs() < 1e-9, "{distance}")
+                assert!((distance - 1.5).abs() < 1e-9, "{distance}")
             }
             e => panic!("{e}"),
         }
@@ -937,6 +941,113 @@ mod tests {
         assert!(c.on_pose(Body::Pelvis, &repeated, now).pelvis_tf.is_none());
     }
 
+    fn value<'a>(d: &'a DiagnosticArray, status: usize, key: &str) -> &'a str {
+        let v = d.status[status].values.iter().find(|v| v.key == key);
+        v.map_or("", |v| v.value.as_str())
+    }
+
+    #[test]
+    fn implausible_tracking_puts_nothing_out_and_teaches_nothing() {
+        let mut s = settings(0.02);
+        s.node.foot_target_frame = "world".into();
+        s.node.learn = true;
+        let mut c = Core::new(s, "leg_dh").unwrap();
+        let now = Instant::now();
+        // Stamps 10 ms apart, beyond the pairing tolerance: poses left without partners
+        // never pair with the next instant's.
+        const STEP: i64 = 10_000_000;
+        // The straight leg with the pelvis body at (1, 2, 3): measured, the reference.
+        track(&mut c, STEP, "world", [1.0, 2.0, 3.0], ID, now);
+        assert_eq!(c.tracking.counts.measured, 1);
+        let learned = c.learner.as_ref().unwrap().samples();
+        // The samples the poses complete, and whether the pelvis went on /tf.
+        let refused = |c: &mut Core, stamp: i64, at: [[f64; 3]; 3]| -> (usize, bool) {
+            let (mut out, mut pelvis_tf) = (0, false);
+            for (body, p) in Body::ALL.into_iter().zip(at) {
+                let o = c.on_pose(body, &pose(stamp * STEP, "world", p, ID), now);
+                pelvis_tf |= o.pelvis_tf.is_some();
+                out += o.samples.len();
+            }
+            (out, pelvis_tf)
+        };
+        let leg = |dz_femur: f64, dz_tibia: f64| {
+            [
+                [1.0, 2.0, 3.0],
+                [1.0, 2.0, 3.0 + dz_femur],
+                [1.0, 2.0, 3.0 - 0.453 + dz_tibia],
+            ]
+        };
+        // Every body 1e300 m out: three poses refused before pairing, the pelvis not taken.
+        assert_eq!(refused(&mut c, 2, [[1e300, 0.0, 1e300]; 3]), (0, false));
+        assert_eq!(c.tracking.counts.outside_workspace, 3);
+        // The pelvis taken last is still the one at (1, 2, 3): a target is placed there.
+        let t = c.on_angles(&angles(0.0), now).unwrap();
+        let p = t.pose.position;
+        assert!(
+            (p.x - 1.0).abs() < 1e-9 && (p.y - 2.0).abs() < 1e-9,
+            "{p:?}"
+        );
+        assert!((p.z - (3.0 - 0.825)).abs() < 1e-9, "{p:?}");
+        // A tibia 1e15 m off: that pose refused; pelvis and femur find no partner.
+        let mut far = leg(0.0, 0.0);
+        far[2][2] -= 1e15;
+        let before = c.tracking.counts.clone();
+        assert_eq!(refused(&mut c, 3, far).0, 0);
+        assert_eq!(c.tracking.counts.outside_workspace, 4);
+        assert_eq!(c.tracking.counts.measured, before.measured);
+        // The femur body 30 mm up its shaft: femur length 453 − 30 mm, tibia 453 + 30 mm
+        // from the condyle centre; the femur rule names it first. Then the tibia body 30 mm
+        // down the shank, the femur where it belongs: the tibia 402 mm long. (The pelvis
+        // pose is plausible by itself and goes on /tf; the sample is what is refused.)
+        assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
+        assert_eq!(c.tracking.counts.femur_length_mismatch, 1);
+        assert!(
+            c.tracking
+                .counts
+                .last_fault
+                .starts_with("femur length 423.0 mm"),
+            "{}",
+            c.tracking.counts.last_fault
+        );
+        assert_eq!(refused(&mut c, 5, leg(0.0, -0.030)).0, 0);
+        assert_eq!(c.tracking.counts.tibia_length_mismatch, 1);
+        assert!(
+            c.tracking
+                .counts
+                .last_fault
+                .starts_with("tibia length 402.0 mm"),
+            "{}",
+            c.tracking.counts.last_fault
+        );
+        assert_eq!(c.tracking.counts.measured, 1);
+        assert_eq!(c.tracking.counts.rejected, 0);
+        assert_eq!(c.learner.as_ref().unwrap().samples(), learned);
+        let d = c.diagnostics(now);
+        assert_eq!(d.status[1].level, diagnostics::WARN);
+        assert_eq!(value(&d, 1, "outside_workspace"), "4");
+        assert_eq!(value(&d, 1, "femur_length_mismatch"), "1");
+        assert_eq!(value(&d, 1, "tibia_length_mismatch"), "1");
+        let kinds: Vec<_> = c.tracking_faults().into_iter().map(|(k, _)| k).collect();
+        for k in [
+            "outside_workspace",
+            "femur_length_mismatch",
+            "tibia_length_mismatch",
+        ] {
+            assert!(kinds.contains(&k), "{kinds:?}");
+        }
+        // 14 mm off is within the 15 mm default: measured, with its /tf.
+        let mut out = Vec::new();
+        for (body, p) in Body::ALL.into_iter().zip(leg(0.0, -0.014)) {
+            out.extend(
+                c.on_pose(body, &pose(6 * STEP, "world", p, ID), now)
+                    .samples,
+            );
+        }
+        assert_eq!(out.len(), 1);
+        assert!(out[0].2.is_some());
+        assert_eq!(c.learner.as_ref().unwrap().samples(), learned + 1);
+    }
+
     #[test]
     fn learning_reports_what_is_missing_and_never_moves_a_target() {
         let mut s = settings(0.02);
@@ -965,7 +1076,7 @@ mod tests {
         let d = c.diagnostics(now);
         assert_eq!(d.status[2].name, "leg_dh: calibration");
         assert!(
-            d.status[2].message.contains("not applicable yet"),
+            d.status[2].message.contains("not applicable: "),
             "{}",
             d.status[2].message
         );
