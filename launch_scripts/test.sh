@@ -15,8 +15,8 @@ echo "== cargo build --release"
 cargo build --release --bins
 echo "== cargo test --release"
 cargo test --release --all-targets
-echo "== cargo test (debug, overflow checks on): the parameter schema's proptest"
-cargo test --test param_schema
+echo "== cargo test (debug, overflow checks on): the parameter schema's and the motion window's proptests"
+cargo test --test param_schema --test motion_window
 echo "== fuzz smoke: every fuzz target over its committed corpus (cargo-fuzz, nightly)"
 ./launch_scripts/fuzz.sh --smoke
 echo "== python oracle tests (Pinocchio, check_urdf, bag interop)"

@@ -356,7 +356,8 @@ mod tests {
         assert_eq!(c.procedure, "full");
         assert_eq!(c.procedure(None).unwrap().free, [true; JOINT_COUNT]);
         let hip = c.limits.get(Joint::HipFlexion);
-        assert!((hip.lower.to_degrees() + 20.0).abs() < 1e-12);
+        // Hip extension 10° (docs/model.md §10), flexion 120° (AAOS).
+        assert!((hip.lower.to_degrees() + 10.0).abs() < 1e-12);
         assert!((hip.upper.to_degrees() - 120.0).abs() < 1e-12);
     }
 

@@ -330,7 +330,6 @@ fn param(name: &str, value: Pv) -> raw::Parameter {
 struct Published {
     foot: [f64; 3],
     theta: f64,
-    at: Instant,
     orientation: UnitQuaternion<f64>,
     earlier: Vec<([f64; 3], f64, Instant)>,
 }
@@ -430,7 +429,6 @@ fn drive(core: &mut Core, last: &mut Option<Published>, clock: &mut Instant, why
             *last = Some(Published {
                 foot,
                 theta,
-                at: *clock,
                 orientation: q,
                 earlier,
             });

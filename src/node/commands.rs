@@ -144,6 +144,11 @@ impl CommandGate {
         Self::default()
     }
 
+    /// How many earlier published targets still bind the next one.
+    pub fn window_len(&self) -> usize {
+        self.window.len()
+    }
+
     /// The values a JointState names replace the last published ones; the rest stay.
     pub fn merge_joint_state(
         &self,

@@ -39,7 +39,8 @@ def burst(h, pub, col, n, stamp_base, settle):
     t_pub = time.perf_counter_ns()
     col.wait_count(start + n, settle)
     items = col.snapshot_arrivals(start)
-    want = {lh.stamp_ns(m.header.stamp) for m in msgs}
+    # Targets come back with their commands' tags (legdh_harness stamps on its own clock).
+    want = {(stamp_base + k) * 1_000_000_000 for k in range(n)}
     got = [(t, a[0], lh.stamp_ns(m.header.stamp)) for t, a, m in items if lh.stamp_ns(m.header.stamp) in want]
     answered = len({s for _, _, s in got})
     t_last = max((t for t, _, _ in got), default=t0)
@@ -69,10 +70,10 @@ def main():
     try:
         deep = lh.qos(args.count)
         pub = h.node.create_publisher(LegJointAngles, lh.TOPICS["angles"], deep)
-        col = lh.Collector()
+        col = lh.Collector(h.tag_target)
         h.node.create_subscription(PoseStamped, lh.TOPICS["foot_target"], col, deep)
         echo_pub = h.node.create_publisher(LegJointAngles, "/echo/desired_joint_angles", deep)
-        echo_col = lh.Collector()
+        echo_col = lh.Collector(h.tag_target)
         echo_sub = h.node.create_subscription(PoseStamped, "/echo/foot_target", echo_col, deep)
         ok = lambda: (pub.get_subscription_count() > 0 and echo_pub.get_subscription_count() > 0  # noqa: E731
                       and h.sub["foot_target"].get_publisher_count() > 0 and echo_sub.get_publisher_count() > 0)
@@ -83,7 +84,7 @@ def main():
         # To the bursts' pose in one step (5 mm, under max_foot_step), 0.5 s before the first.
         first = h.angles_msg(POSE, stamp=900_000 * 1_000_000_000)
         pub.publish(first)
-        if not col.wait_for(lambda m: lh.stamp_ns(m.header.stamp) == lh.stamp_ns(first.header.stamp), 3.0):
+        if not col.wait_for(lambda m: lh.stamp_ns(m.header.stamp) == 900_000 * 1_000_000_000, 3.0):
             raise RuntimeError("the node refused the bursts' pose")
         time.sleep(0.5)
         for r in range(args.repeat):

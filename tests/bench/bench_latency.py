@@ -47,7 +47,7 @@ def main():
     echo = bl.start_echo(domain)
     h = lh.Harness(domain, collect=("foot_target",))
     try:
-        echo_col = lh.Collector()
+        echo_col = lh.Collector(h.tag_target)  # the echo copies the stamp as the node does
         echo_sub = h.node.create_subscription(PoseStamped, "/echo/foot_target", echo_col, lh.qos(1000))
         echo_pub = h.node.create_publisher(LegJointAngles, "/echo/desired_joint_angles", lh.qos(100))
         h.handshake(timeout=20)

@@ -382,7 +382,7 @@ class Harness:
         self.col = {}
         self.sub = {}
         for key in collect:
-            c = Collector(self._tag_target if key == "foot_target" else None)
+            c = Collector(self.tag_target if key == "foot_target" else None)
             if key == "robot_description":
                 q = qos(1, transient_local=True)
             elif key == "tf_static":
@@ -450,7 +450,7 @@ class Harness:
             return self.real_stamp(stamp)
         return stamp
 
-    def _tag_target(self, msg):
+    def tag_target(self, msg):
         tag = self._real_to_tag.get(stamp_ns(msg.header.stamp))
         if tag is not None:
             msg.header.stamp = make_stamp(tag)
