@@ -643,40 +643,29 @@ fn replay_refuses_an_output_directory_that_is_or_holds_an_input() {
 
 #[test]
 fn simulate_refuses_a_bag_and_parameter_file_that_are_one_file() {
-    // Through a symlink, the bag would be renamed onto its own parameter file.
-    let d = tmp("sim_self");
-    let yaml = d.join("s.yaml");
-    std::fs::write(&yaml, "kept\n").unwrap();
-    std::os::unix::fs::symlink("s.yaml", d.join("s.mcap")).unwrap();
-    let before = snapshot(&[&yaml]);
-    let bag = d.join("s.mcap");
-    let args = [
-        "simulate",
-        "--duration",
-        "0.1",
-        "--out",
-        bag.to_str().unwrap(),
-    ];
-    refused_naming(&args, "s.mcap", "s.yaml");
-    assert_unchanged(&before);
-    assert_eq!(names(&d), ["s.mcap", "s.yaml"]);
-
-    // And the other way round: the parameter file a symlink to the bag.
-    let d = tmp("sim_self_rev");
-    let bag = d.join("s.mcap");
-    std::fs::write(&bag, "kept\n").unwrap();
-    std::os::unix::fs::symlink("s.mcap", d.join("s.yaml")).unwrap();
-    let before = snapshot(&[&bag]);
-    let args = [
-        "simulate",
-        "--duration",
-        "0.1",
-        "--out",
-        bag.to_str().unwrap(),
-    ];
-    refused_naming(&args, "s.mcap", "s.yaml");
-    assert_unchanged(&before);
-    assert_eq!(names(&d), ["s.mcap", "s.yaml"]);
+    // Through a symlink, the bag would be renamed onto its own parameter file, or the
+    // parameter file onto the bag.
+    for (dir, real, link) in [
+        ("sim_self", "s.yaml", "s.mcap"),
+        ("sim_self_rev", "s.mcap", "s.yaml"),
+    ] {
+        let d = tmp(dir);
+        let kept = d.join(real);
+        std::fs::write(&kept, "kept\n").unwrap();
+        std::os::unix::fs::symlink(real, d.join(link)).unwrap();
+        let before = snapshot(&[&kept]);
+        let bag = d.join("s.mcap");
+        let args = [
+            "simulate",
+            "--duration",
+            "0.1",
+            "--out",
+            bag.to_str().unwrap(),
+        ];
+        refused_naming(&args, "s.mcap", "s.yaml");
+        assert_unchanged(&before);
+        assert_eq!(names(&d), ["s.mcap", "s.yaml"]);
+    }
 }
 
 /// Runs `leg_dh ARGS` with stdout appended to `file`, as `>> file` does.

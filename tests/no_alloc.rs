@@ -60,3 +60,47 @@ fn link_tree_transforms_do_not_allocate() {
         "allocations during 1,000 link-tree passes"
     );
 }
+
+#[test]
+fn the_command_gate_does_not_allocate() {
+    // A 1 kHz stream at the speed limit for 2 s: the window history grows to its largest
+    // on the way, in the buffer allocated when the gate was made.
+    use leg_dh::model::{pelvis_from_w, Anatomical, Joint};
+    use leg_dh::node::commands::{CommandGate, CommandModel, Placement};
+    use std::time::{Duration, Instant};
+    let config = leg_dh::config::LegConfig::builtin();
+    let limits = leg_dh::params::Settings::defaults().node.limits;
+    let m = CommandModel {
+        leg: config.leg().unwrap(),
+        coupling: config.knee_coupling().unwrap(),
+        config,
+        limits,
+        apply_coupling: false,
+    };
+    let place = Placement {
+        frame_from_w: pelvis_from_w(),
+        measured_foot: None,
+    };
+    let mut g = CommandGate::new();
+    let t0 = Instant::now();
+    let dtheta = limits.max_foot_speed * 1e-3 / 0.372;
+    let before = allocations();
+    let (mut sent, mut most) = (0, 0);
+    for k in 0..2000u32 {
+        // Up for a second, then back down.
+        let mut a = Anatomical::STRAIGHT;
+        a.set(Joint::KneeFlexion, dtheta * f64::from(k.min(2000 - k)));
+        let at = t0 + Duration::from_millis(u64::from(k));
+        if let Ok(acc) = g.check(&m, a, "", &place, at) {
+            g.commit(&m, &acc, at);
+            sent += 1;
+        }
+        most = most.max(g.window_len());
+    }
+    let after = allocations();
+    assert!(
+        sent == 2000 && most > 30,
+        "{sent} sent, at most {most} binding"
+    );
+    assert_eq!(after - before, 0, "allocations during 2,000 command checks");
+}

@@ -670,21 +670,6 @@ async fn run_async(
     let tf_static_topic = topic!(TFMessage, &n.tf_static, latched_qos);
     let calibration_topic = topic!(KneeCalibration, &n.knee_calibration, latched_qos);
 
-    let angles_sub = node
-        .create_subscription::<LegJointAngles>(&angles_topic, Some(command_qos.clone()))
-        .map_err(ros("subscription"))?;
-    let states_sub = node
-        .create_subscription::<JointState>(&states_topic, Some(command_qos.clone()))
-        .map_err(ros("subscription"))?;
-    let pelvis_sub = node
-        .create_subscription::<PoseStamped>(&pelvis_topic, Some(tracking_qos.clone()))
-        .map_err(ros("subscription"))?;
-    let femur_sub = node
-        .create_subscription::<PoseStamped>(&femur_topic, Some(tracking_qos.clone()))
-        .map_err(ros("subscription"))?;
-    let tibia_sub = node
-        .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
-        .map_err(ros("subscription"))?;
     let mut out = Outputs {
         foot_target: TargetWriter::new(domain, &id, &n.foot_target, &target_qos)?,
         model_error: node
@@ -741,6 +726,23 @@ async fn run_async(
         });
     }
 
+    // Inputs only now: a command queued while the node was not yet listening would be
+    // judged late against a stream that starts with it.
+    let angles_sub = node
+        .create_subscription::<LegJointAngles>(&angles_topic, Some(command_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let states_sub = node
+        .create_subscription::<JointState>(&states_topic, Some(command_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let pelvis_sub = node
+        .create_subscription::<PoseStamped>(&pelvis_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let femur_sub = node
+        .create_subscription::<PoseStamped>(&femur_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
+    let tibia_sub = node
+        .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
+        .map_err(ros("subscription"))?;
     out.description(core.urdf()?);
     out.static_tf(core.static_tf());
     out.diagnostics(core.diagnostics(Instant::now()));

@@ -55,7 +55,8 @@ def setup(tag):
 
 
 def start_node(domain, workdir, params=None, extra_args=(), name="node", cpus=None):
-    params = params or lh.write_params(workdir / f"{name}_params.yaml")
+    # The defaults as shipped (and parameters an older binary knows too).
+    params = params or lh.write_params(workdir / f"{name}_params.yaml", relaxed=False)
     return lh.NodeProcess(params, domain, workdir, extra_args=extra_args, name=name, cpus=cpus).start()
 
 

@@ -84,20 +84,29 @@ def test_a_burst_after_a_pause_moves_at_most_one_step(harness, node, oracle):
 
 
 def test_stale_and_bad_stamps_are_refused_and_the_stream_goes_on(harness, node, oracle):
-    """A 50 Hz stream stamped on the harness's clock is answered; a command stamped 2 s
-    earlier than it was sent, one 1 s backwards of the last, a repeated stamp, a zero stamp
-    and nanosec 4e9 each give no target, are counted, and the stream goes on."""
+    """A 50 Hz stream stamped on the harness's clock is answered; a command arriving 0.3 s
+    later than its stamp says (the stream's arrive within ms), one stamped 2 s before it was
+    sent, one 1 s backwards of the last, a repeated stamp, a zero stamp and nanosec 4e9 each
+    give no target, are counted with their rule, and the stream goes on."""
     from builtin_interfaces.msg import Time
 
     values = {"knee_flexion": 0.01}
     for k in range(20):
         check(harness.command(values, stamp=310_000_000_000 + k, pace=0.02), oracle, values)
-    last = harness._last_real
     targets = harness.col["foot_target"]
+
+    def delayed():
+        # Stamped 50 ms after the last command but arriving 350 ms after it: 300 ms later
+        # than the stream's commands arrive, and not after a silence (the stamps continue).
+        last = harness._last_real
+        time.sleep(0.35)
+        return lh.make_stamp(last + 50_000_000)
+
     cases = {
-        "stale (2 s old)": lambda: lh.make_stamp(time.time_ns() - 2_000_000_000),
-        "1 s backwards": lambda: lh.make_stamp(last - 1_000_000_000),
-        "repeated": lambda: lh.make_stamp(last),
+        "delayed 0.3 s": delayed,
+        "2 s old": lambda: lh.make_stamp(time.time_ns() - 2_000_000_000),
+        "1 s backwards": lambda: lh.make_stamp(harness._last_real - 1_000_000_000),
+        "repeated": lambda: lh.make_stamp(harness._last_real),
         "zero": lambda: Time(),
         "nanosec 4e9": lambda: Time(sec=int(time.time()), nanosec=4_000_000_000),
     }
@@ -109,7 +118,9 @@ def test_stale_and_bad_stamps_are_refused_and_the_stream_goes_on(harness, node, 
         s = rejections(harness, start, n)
         assert s is not None, f"{what}: not counted as a rejection\n{node.logs()}"
         assert len(targets) == n0, f"{what}: a foot target went out"
-        print(f"{what}: {s['values'].get('last_rejection')}")
+        why = s["values"].get("last_rejection", "")
+        assert ("command_max_delay" if what.startswith("delayed") else "header.stamp") in why, (what, why)
+        print(f"{what}: {why}")
         check(harness.command(values, stamp=311_000_000_000 + n, pace=0.02), oracle, values)
     log = node.stderr_text()
     assert "command_max_delay" in log and "header.stamp" in log, log[-3000:]

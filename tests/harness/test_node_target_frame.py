@@ -26,8 +26,11 @@ PACE = 0.2
 rot = lh.axis_rotation
 # The pelvis body in the tracker: 1.2 m up, turned 0.7 rad about a skew axis.
 PELVIS = lh.homogeneous(rot([0.3, 0.5, 0.8], 0.7), np.array([0.4, -0.2, 1.2]))
-# 100 m away and turned 180 deg: one outlier sample.
-OUTLIER = lh.homogeneous(rot([0.0, 0.0, 1.0], math.pi) @ rot([0.3, 0.5, 0.8], 0.7), np.array([100.4, -0.2, 1.2]))
+# 1.5 m away and turned 180 deg, inside tracking.workspace_radius (5 m): one outlier
+# sample only the motion limits can refuse.
+OUTLIER = lh.homogeneous(rot([0.0, 0.0, 1.0], math.pi) @ rot([0.3, 0.5, 0.8], 0.7), np.array([1.9, -0.2, 1.2]))
+# 100 m away: refused as a pose before it is taken, so the good pelvis stays the fresh one.
+FAR = lh.homogeneous(rot([0.3, 0.5, 0.8], 0.7), np.array([100.4, -0.2, 1.2]))
 
 
 @pytest.fixture
@@ -130,9 +133,11 @@ def test_a_tracker_frame_target_needs_a_fresh_pelvis_pose(harness, node_factory,
 
 
 def test_a_pelvis_outlier_does_not_jump_the_target(harness, node_factory, params_file, oracle):
-    """One pelvis pose 100 m away and turned 180 deg moved the next target by 100 m. In the
+    """One pelvis pose 1.5 m away and turned 180 deg moved the next target by 1.5 m. In the
     published frame the step limit sees it: no target; the next good pelvis pose and a
-    small step are answered again, near the last published target."""
+    small step are answered again, near the last published target. One 100 m away is not
+    even taken (outside tracking.workspace_radius): the next command is placed with the
+    good pelvis."""
     node = start(harness, node_factory, params_file, "-p", "foot_target_frame:=world",
                  "-p", "tracking_timeout:=0.5")
     st = lh.SyntheticTracker(oracle, PELVIS, frame_id="world")
@@ -162,3 +167,11 @@ def test_a_pelvis_outlier_does_not_jump_the_target(harness, node_factory, params
         msg = harness.command(q3, stamp=302_000_000_003, pace=PACE)
     check_world(msg, st, q3)
     assert np.linalg.norm(lh.pose_arrays(msg)[0] - lh.pose_arrays(first)[0]) < 0.02
+    far = lh.SyntheticTracker(oracle, FAR, frame_id="world")
+    with lh.TrackerThread(harness, st, q3):
+        fresh(harness, len(harness.col["model_error"]))
+        now = harness.node.get_clock().now().nanoseconds
+        harness.pub["pelvis"].publish(far.messages(q3, now)["pelvis"])
+        lh.time.sleep(0.02)
+        msg = harness.command(q3, stamp=302_000_000_004, pace=PACE)
+    check_world(msg, st, q3)
