@@ -49,6 +49,10 @@ pub fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
 struct Past {
     target: IsometryMatrix3<f64>,
     until: Instant,
+    /// An upper bound of the angle between this target and the one held now: exact when
+    /// it was last computed, else carried from one held target to the next by the
+    /// triangle inequality. Most checks then need no rotation of their own.
+    turn: f64,
 }
 
 /// Which bound a candidate broke, and by how much.
@@ -150,27 +154,8 @@ impl MotionWindow {
             if age >= window {
                 continue;
             }
-            let seconds = age.as_secs_f64();
-            let (distance, angle) = apart(c, &p.target);
-            let allowed = l.max_foot_step + l.max_foot_speed * seconds;
-            if over(distance, allowed) {
-                return Err(Breach::Speed {
-                    distance,
-                    seconds,
-                    allowed,
-                });
-            }
-            let allowed = l.max_foot_rotation_step + l.max_foot_angular_speed * seconds;
-            if over(angle, allowed) {
-                return Err(Breach::AngularSpeed {
-                    angle,
-                    seconds,
-                    allowed,
-                });
-            }
-            if !dominated(c, p, t, l) {
-                kept += 1;
-            }
+            let j = judge(c, p, angle, age.as_secs_f64(), l)?;
+            kept += usize::from(!j.dominated);
         }
         // The target held now joins the past unless `c` equals it.
         if kept + 1 > HISTORY && (distance, angle) != (0.0, 0.0) {
@@ -188,29 +173,85 @@ impl MotionWindow {
         l: &MotionLimits,
         window: Duration,
     ) {
-        self.past
-            .retain(|p| t.saturating_duration_since(p.until) < window && !dominated(&c, p, t, l));
-        if let Some((held, _)) = self.held.take() {
-            let p = Past {
+        let Some((held, _)) = self.held.take() else {
+            self.held = Some((c, t));
+            return;
+        };
+        let (distance, angle) = apart(&c, &held);
+        self.past.retain_mut(|p| {
+            let age = t.saturating_duration_since(p.until);
+            if age >= window {
+                return false;
+            }
+            // A breach here is unreachable after a passing check; such a target binds.
+            let j = judge(&c, p, angle, age.as_secs_f64(), l).unwrap_or(Judged {
+                dominated: false,
+                turn: p.turn + angle,
+            });
+            p.turn = j.turn;
+            !j.dominated
+        });
+        // The target held until now is dominated only by an equal one.
+        if (distance, angle) != (0.0, 0.0) {
+            if self.past.len() == HISTORY {
+                // Unreachable after a passing check; the oldest binds least.
+                self.past.pop_front();
+            }
+            self.past.push_back(Past {
                 target: held,
                 until: t,
-            };
-            if !dominated(&c, &p, t, l) {
-                if self.past.len() == HISTORY {
-                    // Unreachable after a passing check; the oldest binds least.
-                    self.past.pop_front();
-                }
-                self.past.push_back(p);
-            }
+                turn: angle,
+            });
         }
         self.held = Some((c, t));
     }
 }
 
-/// `p` can never bind again once `c` is held from `t` on: `c` moved from it within the
-/// pure rates. (`c`'s own hold ends at `t` or later, so `t` is the conservative end.)
-fn dominated(c: &IsometryMatrix3<f64>, p: &Past, t: Instant, l: &MotionLimits) -> bool {
-    let seconds = t.saturating_duration_since(p.until).as_secs_f64();
-    let (distance, angle) = apart(c, &p.target);
-    distance <= l.max_foot_speed * seconds && angle <= l.max_foot_angular_speed * seconds
+/// What one earlier target makes of a candidate.
+struct Judged {
+    /// It can never bind again once the candidate is held (see [`judge`]).
+    dominated: bool,
+    /// The bound of its angle from the candidate (exact if it had to be computed).
+    turn: f64,
+}
+
+/// Judges candidate `c` against `p`, held until `seconds` before; `held_turn` is `c`'s
+/// angle from the target held now. `p` is dominated when `c` moved from it within the
+/// pure rates: by the triangle inequality any later candidate within `c`'s bound is then
+/// within `p`'s (`c`'s own hold ends at its arrival or later, the conservative end).
+fn judge(
+    c: &IsometryMatrix3<f64>,
+    p: &Past,
+    held_turn: f64,
+    seconds: f64,
+    l: &MotionLimits,
+) -> Result<Judged, Breach> {
+    let distance = (c.translation.vector - p.target.translation.vector).norm();
+    let allowed = l.max_foot_step + l.max_foot_speed * seconds;
+    if over(distance, allowed) {
+        return Err(Breach::Speed {
+            distance,
+            seconds,
+            allowed,
+        });
+    }
+    let allowed = l.max_foot_rotation_step + l.max_foot_angular_speed * seconds;
+    let moved_within = distance <= l.max_foot_speed * seconds;
+    let mut turn = p.turn + held_turn;
+    // The exact angle only where the bound cannot decide: a possible breach, or a target
+    // whose translation is already dominated.
+    if turn > allowed || moved_within {
+        turn = angle_between(&p.target.rotation, &c.rotation);
+        if over(turn, allowed) {
+            return Err(Breach::AngularSpeed {
+                angle: turn,
+                seconds,
+                allowed,
+            });
+        }
+    }
+    Ok(Judged {
+        dominated: moved_within && turn <= l.max_foot_angular_speed * seconds,
+        turn,
+    })
 }
