@@ -148,13 +148,12 @@ def test_the_first_target_is_judged_against_the_measured_foot_pose(harness, node
     print(reason)
 
 
-@pytest.mark.xfail(strict=False, reason="RustDDS 0.15.1 event loops exit on EINTR after SIGSTOP/SIGCONT "
-                   "(dp_event_loop.rs, discovery.rs), so the thawed node hears nothing; see docs/robustness.md")
 def test_a_frozen_node_executes_no_backlog(harness, node):
     """Commands at 100 Hz, tiny steps stamped on the harness's clock; the node is stopped
     for 2 s (SIGSTOP, as a freezer or debugger does) while they keep coming. After SIGCONT
     no target older than command_max_delay (plus the delivery time) goes out, and the live
-    stream is answered again."""
+    stream is answered again. (RustDDS's event loops ended on the EINTR of the stop before
+    vendor/patches/rustdds-0001-retry-poll-on-eintr.patch: the thawed node heard nothing.)"""
     targets = harness.col["foot_target"]
     sent = {}
 
