@@ -153,7 +153,7 @@ def test_a_frozen_node_executes_no_backlog(harness, node):
     for 2 s (SIGSTOP, as a freezer or debugger does) while they keep coming. After SIGCONT
     no target older than command_max_delay (plus the delivery time) goes out, and the live
     stream is answered again. (RustDDS's event loops ended on the EINTR of the stop before
-    vendor/patches/rustdds-0001-retry-poll-on-eintr.patch: the thawed node heard nothing.)"""
+    vendor/rustdds/patches/0001-retry-poll-on-eintr.patch: the thawed node heard nothing.)"""
     targets = harness.col["foot_target"]
     sent = {}
 
