@@ -7,6 +7,8 @@ cd "$root"
 
 ./launch_scripts/setup.sh
 
+echo "== vendor/rustdds is the published crate plus its listed patches"
+vendor/rustdds/verify.sh
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy --all-targets -- -D warnings"

@@ -766,6 +766,13 @@ async fn run_async(
         .map_err(|e| NodeError::Ros(format!("SIGINT handler: {e}")))?;
     let mut sigterm = signal(SignalKind::terminate())
         .map_err(|e| NodeError::Ros(format!("SIGTERM handler: {e}")))?;
+    // A hang-up (the operator's terminal closed) and SIGUSR1 would otherwise end the process
+    // at once, without the farewell to peers; the node has nothing to reload, so both stop
+    // it as SIGINT does.
+    let mut sighup =
+        signal(SignalKind::hangup()).map_err(|e| NodeError::Ros(format!("SIGHUP handler: {e}")))?;
+    let mut sigusr1 = signal(SignalKind::user_defined1())
+        .map_err(|e| NodeError::Ros(format!("SIGUSR1 handler: {e}")))?;
     // The streams borrow the subscriptions; they end with this block, before shutdown.
     {
         let mut angles = pin!(angles_sub.async_stream());
@@ -900,6 +907,8 @@ async fn run_async(
             tokio::select! {
                 _ = sigint.recv() => { tracing::info!("SIGINT: shutting down"); break; }
                 _ = sigterm.recv() => { tracing::info!("SIGTERM: shutting down"); break; }
+                _ = sighup.recv() => { tracing::info!("SIGHUP: shutting down"); break; }
+                _ = sigusr1.recv() => { tracing::info!("SIGUSR1: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
                         Ok(target) => on_target(&node, &mut out, &mut core, target),

@@ -1,4 +1,5 @@
-"""/robot_description for late joiners; start, stop (SIGINT/SIGTERM) and restart under one harness."""
+"""/robot_description for late joiners; start, stop (SIGINT, SIGTERM, SIGHUP, SIGUSR1: each a clean
+stop) and restart under one harness."""
 
 import signal
 
@@ -39,7 +40,8 @@ def wait_unmatched(harness, timeout=5.0):
                          and harness.sub["foot_target"].get_publisher_count() == 0, timeout)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGUSR1],
+                         ids=["SIGINT", "SIGTERM", "SIGHUP", "SIGUSR1"])
 def test_start_stop_restart_under_one_harness(harness, node_factory, params_file, sig):
     node = node_factory(params_file)
     for run in range(3):

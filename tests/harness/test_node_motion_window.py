@@ -148,12 +148,28 @@ def test_the_first_target_is_judged_against_the_measured_foot_pose(harness, node
     print(reason)
 
 
-def test_a_frozen_node_executes_no_backlog(harness, node):
+def dds_threads(pid):
+    """The names of the process's RustDDS threads (event loops and discovery)."""
+    names = []
+    for t in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{t}/comm") as f:
+                names.append(f.read().strip())
+        except FileNotFoundError:
+            pass
+    return sorted(n for n in names if n.startswith("RustDDS"))
+
+
+@pytest.mark.parametrize("stop_s", [0.01, 2.0])
+def test_a_frozen_node_executes_no_backlog(harness, node, stop_s):
     """Commands at 100 Hz, tiny steps stamped on the harness's clock; the node is stopped
-    for 2 s (SIGSTOP, as a freezer or debugger does) while they keep coming. After SIGCONT
-    no target older than command_max_delay (plus the delivery time) goes out, and the live
-    stream is answered again. (RustDDS's event loops ended on the EINTR of the stop before
+    (SIGSTOP, as job control, a freezer or a debugger does) for 10 ms or 2 s while they keep
+    coming. After SIGCONT every DDS thread is still there, no target older than
+    command_max_delay (plus the delivery time) goes out, the live stream is answered again
+    and /diagnostics goes on. (RustDDS's event loops ended on the EINTR of the stop before
     vendor/rustdds/patches/0001-retry-poll-on-eintr.patch: the thawed node heard nothing.)"""
+    threads = dds_threads(node.pid)
+    assert len(threads) == 4, threads  # two participants, an event loop and discovery each
     targets = harness.col["foot_target"]
     sent = {}
 
@@ -171,7 +187,7 @@ def test_a_frozen_node_executes_no_backlog(harness, node):
     os.kill(node.pid, signal.SIGSTOP)
     try:
         stopped = time.time_ns()
-        for _ in range(200):
+        for _ in range(max(1, round(stop_s / 0.01))):
             send(k)
             k += 1
             time.sleep(0.01)
@@ -179,6 +195,7 @@ def test_a_frozen_node_executes_no_backlog(harness, node):
         os.kill(node.pid, signal.SIGCONT)
     thawed = time.time_ns()
     n0 = len(targets)
+    d0 = len(harness.col["diagnostics"])
     for _ in range(50):
         send(k)
         k += 1
@@ -187,7 +204,9 @@ def test_a_frozen_node_executes_no_backlog(harness, node):
     late = [(tag, (thawed - sent[tag]) / 1e9) for tag in (lh.stamp_ns(m.header.stamp) for m in targets.msgs(n0))
             if stopped <= sent[tag] <= thawed - 150_000_000]
     assert not late, f"{len(late)} stale targets after the thaw, e.g. sent {late[0][1]:.2f} s before it"
-    assert len(targets) - n0 >= 40, f"only {len(targets) - n0} targets after the thaw"
+    assert len(targets) - n0 >= 40, f"only {len(targets) - n0} targets after the thaw\n{node.logs()}"
+    assert harness.col["diagnostics"].wait_count(d0 + 1, 2.5) > d0, "no /diagnostics after the thaw"
+    assert dds_threads(node.pid) == threads, f"DDS threads {threads} before, {dds_threads(node.pid)} after"
 
 
 def test_a_second_node_of_the_same_name_exits(harness, node_factory, strict_params, tmp_path):
