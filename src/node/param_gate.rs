@@ -68,6 +68,24 @@ fn type_code(v: &Value) -> u8 {
     }
 }
 
+/// Longest refusal reason (bytes) a reply, a log line or /rosout carries: a refused value is
+/// described, never copied (`Value::describe`), and a name is cut here.
+pub const MAX_REASON: usize = 1024;
+
+/// `reason` cut to [`MAX_REASON`] bytes at a character boundary, saying so.
+fn capped(mut reason: String) -> String {
+    if reason.len() > MAX_REASON {
+        let tail = format!("… ({} bytes in all)", reason.len());
+        let mut cut = MAX_REASON - tail.len();
+        while !reason.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        reason.truncate(cut);
+        reason.push_str(&tail);
+    }
+    reason
+}
+
 fn result(r: Result<(), String>) -> raw::SetParametersResult {
     match r {
         Ok(()) => raw::SetParametersResult {
@@ -76,7 +94,7 @@ fn result(r: Result<(), String>) -> raw::SetParametersResult {
         },
         Err(reason) => raw::SetParametersResult {
             successful: false,
-            reason,
+            reason: capped(reason),
         },
     }
 }
@@ -396,6 +414,47 @@ mod tests {
         )]);
         assert!(!r[0].successful);
         assert_eq!(g.current(), &params::defaults());
+    }
+
+    #[test]
+    fn a_refused_value_is_described_never_copied() {
+        let mut g = gate();
+        let big = "x".repeat(1 << 20);
+        let cases = [
+            (
+                p(
+                    "max_foot_step",
+                    ParameterValue::StringArray(vec!["a".into(); 20_000]),
+                ),
+                "a string array of 20000 elements",
+            ),
+            (
+                p("procedure", ParameterValue::String(big.clone())),
+                "a string of 1048576 bytes is not a procedure name",
+            ),
+            (
+                p(
+                    "coupling.flexion_knots",
+                    ParameterValue::StringArray(vec![big.clone()]),
+                ),
+                "a string array of 1 elements",
+            ),
+            (p(&big, d(0.1)), " bytes in all)"),
+        ];
+        for (param, says) in cases {
+            let (r, a) = g.set(vec![param]);
+            assert!(a.is_none());
+            assert!(!r[0].successful);
+            assert!(
+                r[0].reason.len() <= MAX_REASON,
+                "{} bytes",
+                r[0].reason.len()
+            );
+            assert!(r[0].reason.contains(says), "{}", r[0].reason);
+        }
+        // A short value is still named as it is.
+        let (r, _) = g.set(vec![p("procedure", ParameterValue::String("nope".into()))]);
+        assert!(r[0].reason.contains("'nope'"), "{}", r[0].reason);
     }
 
     #[test]

@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use super::settings::Settings;
-use super::value::{Type, Value};
+use super::value::{quote, Type, Value};
 use crate::model::{Joint, Side};
 
 /// Which part of the program a parameter configures.
@@ -186,7 +186,13 @@ impl Spec {
                 }
             }
             (Access::None, _) => {}
-            (_, v) => return Err(format!("expected {}, got {v}", self.kind.ty().name())),
+            (_, v) => {
+                return Err(format!(
+                    "expected {}, got {}",
+                    self.kind.ty().name(),
+                    v.describe()
+                ))
+            }
         }
         Ok(())
     }
@@ -195,9 +201,10 @@ impl Spec {
     pub fn check(&self, v: &Value) -> Result<(), String> {
         if v.ty() != self.kind.ty() {
             return Err(format!(
-                "expected {}, got {} ({v})",
+                "expected {}, got {} ({})",
                 self.kind.ty().name(),
-                v.ty().name()
+                v.ty().name(),
+                v.describe()
             ));
         }
         let unit = if self.unit.is_empty() {
@@ -235,7 +242,7 @@ impl Spec {
             (Kind::Strings(t), Value::Strings(v)) => {
                 v.iter().try_for_each(|s| check_text(*t, s))?;
                 if let Some(d) = v.iter().enumerate().find(|(i, s)| v[..*i].contains(s)) {
-                    return Err(format!("'{}' is listed twice", d.1));
+                    return Err(format!("{} is listed twice", quote(d.1)));
                 }
                 Ok(())
             }
@@ -294,18 +301,19 @@ fn check_text(t: Text, s: &str) -> Result<(), String> {
     if ok {
         return Ok(());
     }
+    let q = quote(s);
     Err(match t {
-        Text::Topic => format!("'{s}' is not a valid ROS topic name"),
+        Text::Topic => format!("{q} is not a valid ROS topic name"),
         Text::Frame => format!(
-            "'{s}' is not a valid frame id (non-empty, no spaces or quotes, no leading '/')"
+            "{q} is not a valid frame id (non-empty, at most {MAX_NAME_LEN} bytes, no spaces or quotes, no leading '/')"
         ),
-        Text::FramePrefix => {
-            format!("'{s}' is not a valid frame prefix (no spaces or quotes, no leading '/')")
-        }
-        Text::Side => format!("'{s}' is not a side (right or left)"),
-        Text::Procedure => format!("'{s}' is not a procedure name (letters, digits, '_')"),
+        Text::FramePrefix => format!(
+            "{q} is not a valid frame prefix (at most {MAX_NAME_LEN} bytes, no spaces or quotes, no leading '/')"
+        ),
+        Text::Side => format!("{q} is not a side (right or left)"),
+        Text::Procedure => format!("{q} is not a procedure name (letters, digits, '_')"),
         Text::Joints => format!(
-            "unknown joint name '{s}' (expected one of {})",
+            "unknown joint name {q} (expected one of {})",
             crate::model::JOINT_NAMES.join(", ")
         ),
     })

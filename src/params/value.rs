@@ -35,7 +35,38 @@ impl Type {
     }
 }
 
+/// Longest text a refusal repeats as it is; a longer one is described by its size.
+const QUOTE_MAX: usize = 64;
+/// Most elements of an array a refusal lists; a longer one is described by its size.
+const LIST_MAX: usize = 8;
+
+/// `s` in quotes when short, else by its size: a refusal never copies a payload (a 1 MB
+/// string in a reply, a log line and /rosout would be 3 MB of noise, and a DDS reply over
+/// 64 KB is not delivered by RustDDS 0.15.1).
+pub fn quote(s: &str) -> String {
+    if s.len() <= QUOTE_MAX {
+        format!("'{s}'")
+    } else {
+        format!("a string of {} bytes", s.len())
+    }
+}
+
 impl Value {
+    /// The value as a refusal names it: in full when short, else its type and size ("a
+    /// string array of 20000 elements").
+    pub fn describe(&self) -> String {
+        match self {
+            Value::String(s) => quote(s),
+            Value::Doubles(v) if v.len() > LIST_MAX => {
+                format!("a double array of {} elements", v.len())
+            }
+            Value::Strings(v) if v.len() > LIST_MAX || v.iter().any(|s| s.len() > QUOTE_MAX) => {
+                format!("a string array of {} elements", v.len())
+            }
+            v => v.to_string(),
+        }
+    }
+
     pub fn ty(&self) -> Type {
         match self {
             Value::Bool(_) => Type::Bool,

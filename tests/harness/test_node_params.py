@@ -158,3 +158,30 @@ def test_atomic_set_with_a_bad_member_changes_nothing(harness, client):
     # Straight leg -> hip flexion 0.018 rad moves the foot 0.825 m * 0.018 = 14.9 mm.
     msg = harness.command({"hip_flexion": 0.018}, stamp=23_000_000_000)
     assert msg is not None, "a 15 mm step was refused: max_foot_step changed"
+
+
+@pytest.mark.parametrize("name, value, says", [
+    ("max_foot_step", ["a"] * 20_000, "a string array of 20000 elements"),
+    ("procedure", "x" * (1 << 20), "a string of 1048576 bytes"),
+], ids=["array_20000", "string_1MiB"])
+def test_a_huge_refused_value_is_answered_briefly_and_the_next_set_too(harness, client, name, value, says):
+    """A reason that repeated a 20,000-element array or a 1 MB string made a reply over
+    64 KB, which RustDDS 0.15.1 never delivered, and no later reply reached that client.
+    The refusal names the value's type and size, under 1 KiB, within 1 s; the next set from
+    the same client is answered; the log says it briefly too."""
+    from rclpy.parameter import Parameter
+
+    t0 = lh.time.monotonic()
+    future = client.set_parameters([Parameter(name, value=value)])
+    assert lh.wait_until(future.done, 1.0), "no answer within 1 s"
+    res = future.result().results[0]
+    took = lh.time.monotonic() - t0
+    assert not res.successful and says in res.reason, res.reason[:300]
+    assert len(res.reason.encode()) < 1024, len(res.reason.encode())
+    r = result(client.set_parameters([Parameter("max_foot_step", value=0.019)]), timeout=2.0)
+    assert r.results[0].successful, r.results[0].reason
+    assert get(client, ["max_foot_step"]) == [0.019]
+    lh.time.sleep(0.2)
+    longest = max(len(ln) for ln in client.node_proc.stderr_text().splitlines())
+    assert longest < 2048, f"a log line of {longest} characters"
+    print(f"{name}: answered in {took * 1e3:.0f} ms: {res.reason}")
