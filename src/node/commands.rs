@@ -144,6 +144,12 @@ impl CommandGate {
         Self::default()
     }
 
+    /// Whether a target has been published: then the limits start from it, and the
+    /// measured foot is not needed.
+    pub fn published(&self) -> bool {
+        self.window.held().is_some()
+    }
+
     /// How many earlier published targets still bind the next one.
     pub fn window_len(&self) -> usize {
         self.window.len()

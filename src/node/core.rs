@@ -225,13 +225,17 @@ impl Core {
             tracking_from_w(pelvis, &self.settings.config.calibration)
         };
         // The measured foot's position, and its orientation from the measured angles (the
-        // knee translations turn nothing).
-        let measured_foot = self.tracking.fresh_measured_foot_w(now).map(|(p, angles)| {
-            let m = &self.model.leg;
-            let mut foot = m.foot_pose(&m.to_dh(&angles));
-            foot.translation.vector = p;
-            frame_from_w * foot
-        });
+        // knee translations turn nothing); only the first target is judged from it.
+        let first = !self.gate.published();
+        let measured_foot = first
+            .then(|| self.tracking.fresh_measured_foot_w(now))
+            .flatten()
+            .map(|(p, angles)| {
+                let m = &self.model.leg;
+                let mut foot = m.foot_pose(&m.to_dh(&angles));
+                foot.translation.vector = p;
+                frame_from_w * foot
+            });
         Ok(Placement {
             frame_from_w,
             measured_foot,
