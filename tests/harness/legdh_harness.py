@@ -673,6 +673,14 @@ class Oracle:
         return lo, hi
 
 
+def check_foot(msg, oracle, values):
+    """`msg` is the foot target of `values`: Pinocchio's foot pose to 1e-9."""
+    assert msg is not None, f"no foot target for {values}"
+    p, r = pose_arrays(msg)
+    p_ref, r_ref = oracle.foot(values)
+    assert np.max(np.abs(p - p_ref)) < 1e-9 and np.max(np.abs(r - r_ref)) < 1e-9
+
+
 def pose_arrays(pose_stamped):
     p = pose_stamped.pose.position
     o = pose_stamped.pose.orientation

@@ -39,11 +39,7 @@ def rejection_after(harness, start, timeout=2.0):
     return s["values"]["last_rejection"] if s else None
 
 
-def check(msg, oracle, values):
-    assert msg is not None, f"no foot target for {values}"
-    p, r = lh.pose_arrays(msg)
-    p_ref, r_ref = oracle.foot(values)
-    assert np.max(np.abs(p - p_ref)) < 1e-9 and np.max(np.abs(r - r_ref)) < 1e-9
+check = lh.check_foot
 
 
 @pytest.mark.parametrize("joint", ["knee_rotation", "hip_rotation"])

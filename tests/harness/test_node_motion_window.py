@@ -7,7 +7,6 @@ harness's own clock, or the node's documented defaults (max_foot_step 20 mm, max
 0.5 m/s, max_foot_rotation_step 0.1 rad, command_max_delay 0.1 s).
 """
 
-import math
 import os
 import signal
 import time
@@ -39,11 +38,7 @@ def oracle(strict_params, urdf_of):
     return lh.Oracle(urdf_of(strict_params))
 
 
-def check(msg, oracle, values):
-    assert msg is not None, f"no foot target for {values}"
-    p, r = lh.pose_arrays(msg)
-    p_ref, r_ref = oracle.foot(values)
-    assert np.max(np.abs(p - p_ref)) < 1e-9 and np.max(np.abs(r - r_ref)) < 1e-9
+check = lh.check_foot
 
 
 def rejections(harness, start, n, timeout=3.0):
