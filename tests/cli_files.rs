@@ -492,7 +492,7 @@ fn refused_naming(args: &[&str], output: &str, input: &str) -> String {
 
 #[test]
 fn calibrate_refuses_an_output_that_is_one_of_its_inputs() {
-    // Before, `-o s.mcap` replaced the recording with the calibrated parameter file.
+    // Unguarded, `-o s.mcap` would replace the recording with the calibrated parameter file.
     let d = tmp("calibrate_self");
     let (bag, config) = session::simulated(&d);
     std::os::unix::fs::symlink("s.mcap", d.join("link.yaml")).unwrap();
@@ -683,7 +683,7 @@ fn stdout_into(args: &[&str], file: &Path) -> Output {
 
 #[test]
 fn params_and_urdf_refuse_a_stdout_that_is_their_config() {
-    // Before, `params --config c.yaml >> c.yaml` appended a whole second parameter file.
+    // Unguarded, `params --config c.yaml >> c.yaml` would append a whole second parameter file.
     let d = tmp("stdout_self");
     let config = d.join("c.yaml");
     std::fs::write(

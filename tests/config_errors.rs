@@ -178,7 +178,7 @@ fn missing_file_is_an_io_error_naming_the_path() {
 }
 
 /// One parameter written twice in a section, in two spellings, is refused naming both
-/// places, whichever comes first; before, the later line silently won.
+/// places, whichever comes first (otherwise the later line would silently win).
 #[test]
 fn a_parameter_given_twice_in_two_spellings_is_refused_naming_both() {
     for (body, key, first, second) in [

@@ -49,8 +49,8 @@ def rejections(harness, start, n, timeout=3.0):
 
 def test_a_burst_after_a_pause_moves_at_most_one_step(harness, node, oracle):
     """The straight leg, 2 s of nothing, then 40 commands back to back, each 0.023 rad more
-    hip flexion (19 mm of foot travel each, 732 mm in all). A pause earns no credit: the
-    first goes out, every later one is refused."""
+    hip flexion (19 mm of foot travel each). A pause earns no credit: the first goes out,
+    every later one is refused."""
     straight = {}
     check(harness.command(straight, stamp=300_000_000_000), oracle, straight)
     p0 = lh.pose_arrays(harness.col["foot_target"].msgs()[-1])[0]
@@ -161,8 +161,8 @@ def test_a_frozen_node_executes_no_backlog(harness, node, stop_s):
     (SIGSTOP, as job control, a freezer or a debugger does) for 10 ms or 2 s while they keep
     coming. After SIGCONT every DDS thread is still there, no target older than
     command_max_delay (plus the delivery time) goes out, the live stream is answered again
-    and /diagnostics goes on. (RustDDS's event loops ended on the EINTR of the stop before
-    vendor/rustdds/patches/0001-retry-poll-on-eintr.patch: the thawed node heard nothing.)"""
+    and /diagnostics goes on. (Without vendor/rustdds/patches/0001-retry-poll-on-eintr.patch
+    RustDDS's event loops end on the EINTR of the stop, and the thawed node hears nothing.)"""
     threads = dds_threads(node.pid)
     assert len(threads) == 4, threads  # two participants, an event loop and discovery each
     targets = harness.col["foot_target"]

@@ -133,8 +133,8 @@ def test_a_tracker_frame_target_needs_a_fresh_pelvis_pose(harness, node_factory,
 
 
 def test_a_pelvis_outlier_does_not_jump_the_target(harness, node_factory, params_file, oracle):
-    """One pelvis pose 1.5 m away and turned 180 deg moved the next target by 1.5 m. In the
-    published frame the step limit sees it: no target; the next good pelvis pose and a
+    """One pelvis pose 1.5 m away and turned 180 deg would move the next target by 1.5 m. In
+    the published frame the step limit sees it: no target; the next good pelvis pose and a
     small step are answered again, near the last published target. One 100 m away is not
     even taken (outside tracking.workspace_radius): the next command is placed with the
     good pelvis."""
