@@ -17,6 +17,8 @@ echo "== cargo build --release"
 cargo build --release --bins
 echo "== cargo test --release"
 cargo test --release --all-targets
+echo "== vendor/rustdds: the unit test of each patch (they make participants: loopback only)"
+./launch_scripts/netns.sh -- vendor/rustdds/test_patches.sh
 echo "== cargo test (debug, overflow checks on): the parameter schema's and the motion window's proptests"
 cargo test --test param_schema --test motion_window
 echo "== fuzz smoke: every fuzz target over its committed corpus (cargo-fuzz, nightly)"

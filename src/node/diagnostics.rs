@@ -16,6 +16,7 @@ pub const ERROR: u8 = 2;
 pub const COMMANDS: &str = "commands";
 pub const TRACKING: &str = "tracking";
 pub const CALIBRATION: &str = "calibration";
+pub const DDS: &str = "dds";
 
 /// What became of the samples an output was given. DDS refuses a sample when a matched
 /// reliable subscriber has left too many unacknowledged (a hung controller); the node then
@@ -309,6 +310,17 @@ pub fn calibration_status(node: &str, learning: Option<Learning>) -> DiagnosticS
         message,
         hardware_id: node.to_owned(),
         values,
+    }
+}
+
+/// The last word of a node whose DDS threads have stopped (see [`super::dds_watch`]).
+pub fn dds_lost_status(node: &str, why: &str) -> DiagnosticStatus {
+    DiagnosticStatus {
+        level: ERROR,
+        name: format!("{node}: {DDS}"),
+        message: why.to_owned(),
+        hardware_id: node.to_owned(),
+        values: vec![],
     }
 }
 

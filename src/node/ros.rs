@@ -7,6 +7,7 @@ use std::pin::pin;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
+use ros2_client::dds::rustdds::Topic;
 use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability, WhenFull};
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
@@ -17,10 +18,11 @@ use serde::Serialize;
 
 use super::args::RosArgs;
 use super::core::Core;
-use super::diagnostics::SendStats;
+use super::dds_watch::{self, DdsWatch};
+use super::diagnostics::{self, SendStats};
 use super::messages::{
     DiagnosticArray, JointState, KneeCalibration, LegJointAngles, ModelError, PoseStamped,
-    RosMessage, StringMsg, TFMessage, TriggerRequest, TriggerResponse,
+    RosMessage, StringMsg, TFMessage, Time, TriggerRequest, TriggerResponse,
 };
 use super::param_gate::{to_raw, Applied, ParamGate};
 use super::throttle::Throttle;
@@ -52,6 +54,8 @@ pub enum NodeError {
     Ros(String),
     #[error(transparent)]
     Core(#[from] super::core::CoreError),
+    #[error("{0}")]
+    DdsLost(String),
     #[error("another node named {name} is running (DDS participant {participant}): two nodes of one name would each turn a command into a target and each apply a parameter set; stop it or give this one another name or namespace (-r __node:=NAME, -r __ns:=/NS)")]
     Duplicate { name: String, participant: String },
 }
@@ -282,20 +286,15 @@ fn logged(node: Option<&Node>, stats: &mut SendStats, topic: &str, r: Result<(),
     }
 }
 
-/// The foot-target writer, alone in a DDS participant of its own.
+/// The foot-target writer.
 ///
-/// A deleted RustDDS 0.15 writer is never unmatched by a Fast DDS reader (its SEDP
-/// dispose carries no `PID_KEY_HASH`, see src/node/goodbye.rs), and a reader wedged on a
-/// writer's repairs stays wedged for every later writer of that topic while the old one
-/// is still matched (tests/harness/test_node_flood_wedge.py). A participant, however, can
-/// be dropped with a farewell that Fast DDS understands, and its writer goes with it; so a
-/// wedged writer is replaced together with its participant.
+/// A Fast DDS reader that loses datagrams in a flood can wedge on a writer's repairs, and
+/// stays wedged for every later writer of the topic while that writer is matched
+/// (tests/harness/test_node_flood_wedge.py). A writer whose send window stays full is
+/// therefore deleted and replaced: its SEDP dispose (which carries `PID_KEY_HASH`, see
+/// vendor/rustdds/PATCHES.md) unmatches it at the reader.
 struct TargetWriter {
     publisher: Publisher<PoseStamped>,
-    /// Serves the discovery events `get_subscription_count` is answered from.
-    node: Node,
-    context: Context,
-    domain: u16,
     /// A replacement writer: targets wait until a subscriber has matched it, since a
     /// sample written before that reaches nobody yet would become the step limit's
     /// reference.
@@ -303,81 +302,41 @@ struct TargetWriter {
 }
 
 impl TargetWriter {
-    fn new(domain: u16, id: &NodeId, topic: &str, qos: &QosProfile) -> Result<Self, NodeError> {
-        let context =
-            Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
-                .map_err(ros("creating the foot-target participant"))?;
-        let name = NodeName::new(&id.namespace, &format!("{}_foot_target", id.name))
-            .map_err(ros("foot-target node name"))?;
-        let options = NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false);
-        let mut node = context
-            .new_node(name, options)
-            .map_err(ros("creating the foot-target node"))?;
-        let name = Name::parse(topic).map_err(ros("topic name"))?;
-        let topic = node
-            .create_topic(&name, type_name::<PoseStamped>(), qos)
-            .map_err(ros("creating a topic"))?;
+    fn new(node: &mut Node, topic: &Topic, qos: &QosProfile) -> Result<Self, NodeError> {
         let publisher = node
-            .create_publisher(&topic, Some(qos.clone()))
-            .map_err(ros("publisher"))?;
-        let spinner = node.spinner().map_err(ros("spinner"))?;
-        tokio::spawn(spinner.spin());
+            .create_publisher(topic, Some(qos.clone()))
+            .map_err(ros("foot-target publisher"))?;
         Ok(Self {
             publisher,
-            node,
-            context,
-            domain,
             awaiting_match: false,
         })
     }
 
-    fn send(&mut self, target: PoseStamped) -> Result<(), String> {
+    fn send(&mut self, node: &Node, target: PoseStamped) -> Result<(), String> {
         if self.awaiting_match {
-            if self.publisher.get_subscription_count(&self.node) == 0 {
+            if self.publisher.get_subscription_count(node) == 0 {
                 return Err("no subscriber has matched the new writer yet".to_owned());
             }
             self.awaiting_match = false;
         }
         send(&self.publisher, target)
     }
-
-    /// Deletes the writer and its participant, then says farewell (as at shutdown).
-    fn close(self) {
-        use ros2_client::dds::rustdds::RTPSEntity;
-        let Self {
-            publisher,
-            node,
-            context,
-            domain,
-            ..
-        } = self;
-        node.stop_spinner();
-        let participant = context.domain_participant();
-        let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
-        drop(participant);
-        drop(publisher);
-        drop(node);
-        drop(context);
-        super::goodbye::send(domain, participant_id, guid);
-    }
 }
 
-/// A new foot-target writer (in a new participant) in place of one whose send window
-/// stayed full for `after`. Whatever the old one still held unacknowledged is given up, as
-/// a keep-last writer would.
+/// A new foot-target writer in place of one whose send window stayed full for `after`.
+/// Whatever the old one still held unacknowledged is given up, as a keep-last writer
+/// would.
 fn replace_target_writer(
-    node: &Node,
+    node: &mut Node,
     out: &mut Outputs,
-    (id, topic, qos): (&NodeId, &str, &QosProfile),
+    (topic, qos): (&Topic, &QosProfile),
     resets: u64,
     after: Duration,
 ) {
-    match TargetWriter::new(out.foot_target.domain, id, topic, qos) {
+    match TargetWriter::new(node, topic, qos) {
         Ok(mut w) => {
             w.awaiting_match = true;
-            std::mem::replace(&mut out.foot_target, w).close();
+            drop(std::mem::replace(&mut out.foot_target, w));
             let why = format!(
                 "foot_target: send window full for {:.1} s (a subscriber acknowledges nothing); \
                  replaced the writer ({resets} so far)",
@@ -388,6 +347,22 @@ fn replace_target_writer(
         }
         Err(e) => tracing::error!("foot_target: the writer could not be replaced: {e}"),
     }
+}
+
+/// Says, wherever it still can, that the DDS threads have stopped, and makes sure the
+/// process ends soon whatever shutdown then does with a half-dead participant.
+fn dds_lost(node: &Node, out: &Outputs, name: &str, why: &str) {
+    tracing::error!("{why}");
+    rosout!(*node, ros2_client::ros2::LogLevel::Error, "{}", why);
+    out.diagnostics(diagnostics::array(
+        Time::now(),
+        vec![diagnostics::dds_lost_status(name, why)],
+    ));
+    // Within the second a supervisor is promised, even if dropping the participant hangs.
+    std::thread::spawn(|| {
+        std::thread::sleep(Duration::from_millis(500));
+        std::process::exit(1); // what the binary returns for any error
+    });
 }
 
 /// The six rcl_interfaces parameter services, served by the node itself (see
@@ -612,6 +587,9 @@ async fn run_async(
     let context =
         Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
             .map_err(ros("creating the DDS participant"))?;
+    // The participant's event and discovery loops, as they are now (see `dds_watch`).
+    let dds_watch = DdsWatch::new().map_err(|e| NodeError::Ros(format!("DDS threads: {e}")))?;
+    tracing::debug!("watching {} DDS threads", dds_watch.len());
     let node_name = NodeName::new(&id.namespace, &id.name).map_err(ros("node name"))?;
     // ros2-client's parameter services are off: this node serves them from its gate, and
     // announces each accepted request as one ParameterEvent, as rcl does (ros2-client's
@@ -658,6 +636,7 @@ async fn run_async(
         )));
 
     let angles_topic = topic!(LegJointAngles, &n.angles, command_qos);
+    let target_topic = topic!(PoseStamped, &n.foot_target, target_qos);
     let states_topic = topic!(JointState, &n.states, command_qos);
     let pelvis_topic = topic!(PoseStamped, &n.pelvis, tracking_qos);
     let femur_topic = topic!(PoseStamped, &n.femur, tracking_qos);
@@ -671,7 +650,7 @@ async fn run_async(
     let calibration_topic = topic!(KneeCalibration, &n.knee_calibration, latched_qos);
 
     let mut out = Outputs {
-        foot_target: TargetWriter::new(domain, &id, &n.foot_target, &target_qos)?,
+        foot_target: TargetWriter::new(&mut node, &target_topic, &target_qos)?,
         model_error: node
             .create_publisher(&error_topic, Some(measure_qos.clone()))
             .map_err(ros("publisher"))?,
@@ -712,10 +691,7 @@ async fn run_async(
     let spin = tokio::spawn(spinner.spin());
 
     // One node per name, checked before anything is published.
-    let own = [
-        context.participant_entities_info().gid(),
-        out.foot_target.context.participant_entities_info().gid(),
-    ];
+    let own = [context.participant_entities_info().gid()];
     let wait = Duration::from_secs_f64(core.settings().node.startup_discovery_wait);
     let fqn = node.fully_qualified_name();
     if let Some(participant) = another_node_named(&mut node, &context, &fqn, &own, wait).await? {
@@ -803,25 +779,27 @@ async fn run_async(
             diag: Throttle::new(period(core.settings())),
         };
 
-        let on_target = |node: &Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
-            let r = out.foot_target.send(target);
-            core.target_sent(r.is_ok());
-            let mut changed = logged(Some(node), &mut core.commands.targets, "foot_target", r);
-            let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
-            if core.commands.targets.reset_due(Instant::now(), after) {
-                replace_target_writer(
-                    node,
-                    out,
-                    (&id, &n.foot_target, &target_qos),
-                    core.commands.targets.resets,
-                    after,
-                );
-                changed = true;
-            }
-            if changed {
-                out.diagnostics(core.diagnostics(Instant::now()));
-            }
-        };
+        let on_target =
+            |node: &mut Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
+                let r = out.foot_target.send(node, target);
+                core.target_sent(r.is_ok());
+                let mut changed =
+                    logged(Some(&*node), &mut core.commands.targets, "foot_target", r);
+                let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
+                if core.commands.targets.reset_due(Instant::now(), after) {
+                    replace_target_writer(
+                        node,
+                        out,
+                        (&target_topic, &target_qos),
+                        core.commands.targets.resets,
+                        after,
+                    );
+                    changed = true;
+                }
+                if changed {
+                    out.diagnostics(core.diagnostics(Instant::now()));
+                }
+            };
         let on_pose =
             |node: &Node, core: &mut Core, out: &Outputs, body: Body, msg: PoseStamped| {
                 let mut changed = false;
@@ -900,6 +878,7 @@ async fn run_async(
             }
         };
 
+        let mut dds_timer = tokio::time::interval(dds_watch::PERIOD);
         loop {
             let mut applied = None;
             // A tracked pose, whichever body: handled after the select, in one place.
@@ -911,14 +890,14 @@ async fn run_async(
                 _ = sigusr1.recv() => { tracing::info!("SIGUSR1: shutting down"); break; }
                 Some(r) = angles.next() => match r {
                     Ok((msg, _)) => match core.on_angles(&msg, Instant::now()) {
-                        Ok(target) => on_target(&node, &mut out, &mut core, target),
+                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_angles", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(0), &n.angles, &e),
                 },
                 Some(r) = states.next() => match r {
                     Ok((msg, _)) => match core.on_joint_state(&msg, Instant::now()) {
-                        Ok(target) => on_target(&node, &mut out, &mut core, target),
+                        Ok(target) => on_target(&mut node, &mut out, &mut core, target),
                         Err(e) => on_rejected(&node, &out, &mut core, &mut throttles, "desired_joint_states", &e),
                     },
                     Err(e) => on_read_error(&node, &out, &mut core, &mut throttles, Input::Command(1), &n.states, &e),
@@ -928,6 +907,10 @@ async fn run_async(
                 Some(r) = tibia.next() => pose = Some((Body::Tibia, r)),
                 _ = &mut staleness => staleness.as_mut().reset(check_staleness(&node, &out, &mut core)),
                 _ = diag_timer.tick() => out.diagnostics(core.diagnostics(Instant::now())),
+                _ = dds_timer.tick() => if let Err(why) = dds_watch.check() {
+                    dds_lost(&node, &out, &id.name, &why);
+                    return Err(NodeError::DdsLost(why));
+                },
                 _ = learn_timer.tick() => if let Some(msg) = core.learn_tick() {
                     if let Err(why) = send(&out.knee_calibration, msg) {
                         tracing::warn!("knee_calibration not sent: {why}");
@@ -1048,18 +1031,12 @@ async fn run_async(
         Ok(Err(e)) => tracing::debug!("spinner task: {e}"),
         Err(_) => tracing::debug!("spinner did not stop within 2 s"),
     }
-    use ros2_client::dds::rustdds::RTPSEntity;
-    let participant = context.domain_participant();
-    let (guid, participant_id) = (participant.guid().to_bytes(), participant.participant_id());
-    drop(participant);
+    // Endpoints, then the participant: each goes with a dispose that peers act on.
     drop(servers);
     drop(apply_server);
-    let Outputs { foot_target, .. } = out;
-    foot_target.close();
+    drop(out);
     drop((angles_sub, states_sub, pelvis_sub, femur_sub, tibia_sub));
     drop(node);
     drop(context);
-    // After the participant has stopped, so nothing re-announces it.
-    super::goodbye::send(domain, participant_id, guid);
     Ok(())
 }

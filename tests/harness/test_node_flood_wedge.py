@@ -3,10 +3,10 @@
 Under a flood, a Fast DDS reader of /leg/foot_target that loses datagrams can wedge on
 the RustDDS writer: it asks for the same repairs every 100 ms and never takes them, the
 writer's send window fills, and later writers of the topic do not reach it either while
-that writer is still matched. A deleted RustDDS writer stays matched at a Fast DDS reader
-(src/node/goodbye.rs), so the node keeps the foot-target writer in a participant of its
-own and, after target_writer_reset_after of a full window, replaces both; the farewell of
-the old participant unmatches its writer. The harness side runs in its own process
+that writer is still matched. After target_writer_reset_after of a full window the node
+deletes the writer and makes a new one in the same participant; the old writer's SEDP
+dispose (with the key hash Fast DDS needs, vendor/rustdds/PATCHES.md) unmatches it.
+The harness side runs in its own process
 (lossy_flood.py) with a small socket receive buffer (fastdds_lossy_profile.xml), which
 makes the wedge happen in nearly every run rather than in about one in ten.
 """
@@ -38,5 +38,5 @@ def test_a_reader_wedged_in_a_flood_gets_targets_again(node_factory, domain_id, 
     print(f"\n{r}; node log: {node.stderr_text().count('replaced the writer')} writer resets")
     assert r["answered_after"] is not None, \
         f"no foot target within {2 + WAIT:.0f} s of the flood's end: {r}\n{node.logs()}"
-    # Each replaced writer left with its participant: only the current one is seen.
+    # Each replaced writer was unmatched by its dispose: only the current one is seen.
     assert r["publishers"] == 1, r

@@ -118,8 +118,8 @@ def test_node_exits_nonzero_on_an_invalid_params_file(node_factory, tmp_path):
 
 def test_stopped_node_drops_its_endpoints(harness, node_factory, params_file):
     """After a clean SIGINT the harness sees the node's endpoints go (within 2 s), rather
-    than waiting for the DDS lease (50 s) to expire: Fast DDS ignores RustDDS's own
-    disposes, so the node sends a participant dispose Fast DDS reads (src/node/goodbye.rs)."""
+    than waiting for the DDS lease (50 s) to expire: the participant's SEDP and SPDP
+    disposes carry the key hash Fast DDS needs (vendor/rustdds/PATCHES.md)."""
     node = node_factory(params_file)
     harness.handshake()
     rc, _ = node.stop(signal.SIGINT)
@@ -130,3 +130,24 @@ def test_stopped_node_drops_its_endpoints(harness, node_factory, params_file):
     took = lh.time.monotonic() - t0
     print(f"endpoints unmatched {took:.1f} s after the node exited" if gone else "still matched after 30 s")
     assert gone and took < 2, f"the stopped node's endpoints stayed matched for {took:.1f} s"
+
+
+def test_the_graph_shows_one_node_for_the_leg(harness, node_factory, params_file):
+    """One participant and one node: every endpoint of the leg, the foot-target writer
+    among them, belongs to the node itself."""
+    node_factory(params_file)
+    harness.handshake()
+    names = set()
+
+    def listed():
+        names.clear()
+        names.update(harness.node.get_node_names_and_namespaces())
+        return ("leg_dh", "/") in names
+
+    assert lh.wait_until(listed, 10), f"the node is not in the graph: {sorted(names)}"
+    lh.time.sleep(1.0)  # any second node would have been announced with the first
+    listed()
+    ours = sorted(n for n, _ in names if n.startswith("leg_dh"))
+    assert ours == ["leg_dh"], f"the leg is more than one node in the graph: {ours}"
+    writers = harness.node.get_publishers_info_by_topic(lh.TOPICS["foot_target"])
+    assert [(w.node_name, w.node_namespace) for w in writers] == [("leg_dh", "/")], writers

@@ -164,7 +164,7 @@ def test_a_frozen_node_executes_no_backlog(harness, node, stop_s):
     and /diagnostics goes on. (Without vendor/rustdds/patches/0001-retry-poll-on-eintr.patch
     RustDDS's event loops end on the EINTR of the stop, and the thawed node hears nothing.)"""
     threads = dds_threads(node.pid)
-    assert len(threads) == 4, threads  # two participants, an event loop and discovery each
+    assert len(threads) == 2, threads  # one participant: its event loop and discovery
     targets = harness.col["foot_target"]
     sent = {}
 
