@@ -176,3 +176,8 @@ def test_a_subscriber_that_never_acknowledges_gets_a_new_writer(harness, node_fa
     assert int(s["values"]["not_sent"]) >= EXTRA, s
     log = node.stderr_text()
     assert "replaced the writer" in log, log[-2000:]
+    # Each replaced writer's SEDP dispose unmatched it at the harness's Fast DDS reader
+    # (it carries the key hash, vendor/rustdds/PATCHES.md): only the current one is seen.
+    count = harness.sub["foot_target"]
+    assert lh.wait_until(lambda: count.get_publisher_count() == 1, 3.0), \
+        f"{count.get_publisher_count()} foot-target publishers after {resets} writer resets"
