@@ -51,9 +51,11 @@ def main():
         h.handshake(inputs=("angles", "pelvis", "femur", "tibia"), outputs=("foot_target", "model_error"))
         assert lh.wait_until(lambda: echo_pub.get_subscription_count() > 0, 20)
         time.sleep(1.0)
+        idle_t0 = bl.thread_times(node.pid)
         idle0 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
         time.sleep(args.seconds / 2)
         idle1 = (bl.proc_stat(node.pid), bl.proc_stat(echo.pid), time.monotonic())
+        idle_threads = bl.thread_delta(idle_t0, bl.thread_times(node.pid), idle1[2] - idle0[2])
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         player = subprocess.Popen(["sleep", "1000"]) if args.load == "commands" else subprocess.Popen([sys.executable, str(lh.ROOT / "tests" / "harness" / "bag_player.py"), str(bag)],
                                   stdout=subprocess.DEVNULL, env=env)
@@ -91,7 +93,7 @@ def main():
                "rclpy_echo": {"idle_cpu_percent": cpu(idle0, idle1, 1), "load_cpu_percent": cpu(l0, l1, 1),
                               "rss_mib": l1[1][1] / 1024, "hwm_mib": l1[1][2] / 1024,
                               "note": "commands only, no tracking"},
-               "leg_dh_threads": threads}
+               "leg_dh_threads": threads, "leg_dh_idle_threads": idle_threads}
         rows = [[k, f"{v['idle_cpu_percent']:.2f}", f"{v['load_cpu_percent']:.2f}", f"{v['rss_mib']:.1f}",
                  f"{v['hwm_mib']:.1f}"] for k, v in out.items() if isinstance(v, dict)]
         bl.table(rows, ["impl", "idle CPU %", "120 Hz CPU %", "RSS MiB", "peak RSS MiB"])
