@@ -34,8 +34,8 @@ def figures(runs, label):
             f[f"  RustDDS threads, {load}"].append(dds)
             f[f"  other threads, {load}"].append(rest)
             if load == "both":
-                f["node CPU, idle, % of a core"].append(r["leg_dh"]["idle_cpu_percent"])
                 dds, rest = dds_threads(r["leg_dh_idle_threads"])
+                f["node CPU, idle, % of a core"].append(dds + rest)
                 f["  RustDDS threads, idle"].append(dds)
                 f["  other threads, idle"].append(rest)
                 f["RSS at the end, MiB (both streams)"].append(r["leg_dh"]["rss_mib"])
