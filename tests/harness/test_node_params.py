@@ -165,10 +165,9 @@ def test_atomic_set_with_a_bad_member_changes_nothing(harness, client):
     ("procedure", "x" * (1 << 20), "a string of 1048576 bytes"),
 ], ids=["array_20000", "string_1MiB"])
 def test_a_huge_refused_value_is_answered_briefly_and_the_next_set_too(harness, client, name, value, says):
-    """A reason repeating a 20,000-element array or a 1 MB string would make a reply over
-    64 KB, which RustDDS 0.15.1 does not deliver, and no later reply would reach that
-    client. The refusal names the value's type and size, under 1 KiB, within 1 s; the next
-    set from the same client is answered; the log says it briefly too."""
+    """A refused 20,000-element array or 1 MB string is named by its type and size, not
+    repeated: the refusal comes within 1 s, under 1 KiB; the next set from the same client
+    is answered; the log says it briefly too."""
     from rclpy.parameter import Parameter
 
     t0 = lh.time.monotonic()
