@@ -82,7 +82,7 @@ leg_dh:
     startup_discovery_wait: 2.0   # Discovery at start-up before the node checks the ROS graph for another node of its fully qualified name (and exits if it finds one); no target is published before (s, [0.1, 30.0])
     tracking_timeout: 0.05   # A body whose last pose arrived longer ago than this is stale (s, [0.001, 10.0])
     diagnostics_period: 1.0   # Period of /diagnostics (s, [0.01, 60.0])
-    target_liveliness_lease: 1.5   # Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. RustDDS asserts liveliness once a second, so a lease under 1.2 s would report a live node lost (s, [1.2, 60.0])
+    target_liveliness_lease: 0.5   # Liveliness lease (AUTOMATIC) the foot-target writer offers: a subscriber that requests it hears within it that the node is gone. The node asserts liveliness every third of the lease; under 0.2 s a busy host could delay the assertions enough to report a live node lost (s, [0.2, 60.0])
     target_writer_reset_after: 5.0   # A foot-target writer whose send window has stayed full this long (a subscriber acknowledging nothing, or a reliable stream that cannot repair itself) is replaced by a new one, so the other subscribers get targets again (s, [1.0, 600.0])
     topics:
       desired_joint_angles: "leg/desired_joint_angles"   # Commands (leg_msgs/msg/LegJointAngles)

@@ -625,9 +625,8 @@ async fn run_async(
     let output_qos = qos(true, false, OUTPUT_DEPTH, WhenFull::Fail);
     let latched_qos = qos(true, true, 1, WhenFull::DEFAULT);
     // A controller that requests this lease is told the node is gone (a liveliness-changed
-    // event) within it, instead of only seeing targets stop. RustDDS asserts AUTOMATIC
-    // liveliness from its discovery loop once a second, whatever the lease, so the schema
-    // keeps the lease above that period.
+    // event) within it, instead of only seeing targets stop. The vendored RustDDS asserts
+    // AUTOMATIC liveliness from its discovery loop every third of the shortest such lease.
     let target_qos = command_qos
         .clone()
         .liveliness(Liveliness::Automatic)

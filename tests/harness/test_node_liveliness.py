@@ -1,11 +1,11 @@
 """A controller is told when the node is gone, not only that foot targets stop coming.
 
 The /leg/foot_target writer offers LIVELINESS AUTOMATIC with the lease
-`target_liveliness_lease` (default 1.5 s). An rclpy subscriber that requests it gets a
-liveliness-changed event (alive_count 1 -> 0, not_alive_count_change +1) within the lease
-of the node dying, and none while the node is alive and idle. RustDDS asserts AUTOMATIC
-liveliness once a second from its discovery loop; Fast DDS judges it by the lease the
-writer offers, which is why the schema keeps the lease above 1.2 s.
+`target_liveliness_lease` (default 0.5 s). An rclpy subscriber that requests it gets a
+liveliness-changed event (alive_count 1 -> 0, not_alive_count_change +1) within 1 s of the
+node dying, and none while the node is alive and idle for a minute. Fast DDS judges the
+writer by the lease it offers; the vendored RustDDS asserts AUTOMATIC liveliness every
+third of it (vendor/rustdds/patches/0003-assert-liveliness-per-lease.patch).
 """
 
 import threading
@@ -13,8 +13,9 @@ import time
 
 import legdh_harness as lh
 
-LEASE = 1.5  # s: the schema's default for target_liveliness_lease
-IDLE_LEASES = 5  # how long the node is watched alive and idle, in leases
+LEASE = 0.5  # s: the schema's default for target_liveliness_lease
+IDLE = 60.0  # s the node is watched alive and idle
+NOTICE = 1.0  # s after SIGKILL by which the subscriber must have heard
 
 
 class LivelinessEvents:
@@ -53,7 +54,7 @@ def liveliness_subscriber(harness, events, incompatible):
         PoseStamped, lh.TOPICS["foot_target"], lambda m: None, q, event_callbacks=callbacks)
 
 
-def test_a_killed_node_is_reported_lost_within_the_lease_and_an_idle_one_is_not(
+def test_a_killed_node_is_reported_lost_within_a_second_and_an_idle_one_is_not(
         harness, node_factory, params_file):
     events, incompatible = LivelinessEvents(), []
     sub = liveliness_subscriber(harness, events, incompatible)
@@ -71,16 +72,17 @@ def test_a_killed_node_is_reported_lost_within_the_lease_and_an_idle_one_is_not(
 
     # Alive and idle (no commands, so no foot targets): liveliness rests on RustDDS's
     # periodic assertions alone, and must hold.
-    time.sleep(IDLE_LEASES * LEASE)
+    time.sleep(IDLE)
     lost_while_alive = [e for e in events.snapshot() if e[1] == 0 or e[3] > 0]
     assert node.running() and not lost_while_alive, (
         f"the live, idle node was reported lost: {lost_while_alive}\n{node.logs()}")
 
     killed = time.monotonic()
     node.kill()
-    lost = events.wait_for(lambda e: e[0] >= killed and e[1] == 0 and e[3] == 1, 2 * LEASE)
+    lost = events.wait_for(lambda e: e[0] >= killed and e[1] == 0 and e[3] == 1, 3 * NOTICE)
     seen = [(round(t - killed, 3), a, n, dn) for t, a, n, dn in events.snapshot()]
-    assert lost, (f"no liveliness-lost event within 2 x {LEASE} s of SIGKILL; "
-                  f"events (s after the kill, alive, not alive, not-alive change): {seen}")
+    assert lost and lost[0] - killed <= NOTICE, (
+        f"no liveliness-lost event within {NOTICE} s of SIGKILL (lease {LEASE} s); "
+        f"events (s after the kill, alive, not alive, not-alive change): {seen}")
     print(f"liveliness lost {lost[0] - killed:.2f} s after SIGKILL (lease {LEASE} s)")
     assert not incompatible, f"incompatible QoS reported: {incompatible}"
