@@ -64,6 +64,16 @@ fn ros<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
     move |e| NodeError::Ros(format!("{what}: {e:?}"))
 }
 
+/// A participant that discovers by SPDP multicast but neither joins nor advertises the
+/// user-traffic multicast group: peers send it user data by unicast, and samples
+/// multicast to other participants' readers do not wake its event loop.
+fn new_context(domain: u16) -> ros2_client::CreateResult<Context> {
+    let participant = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain)
+        .user_traffic_multicast(false)
+        .build()?;
+    Context::from_domain_participant(participant)
+}
+
 /// `when_full` only matters to publishers: what `publish` does while a matched reliable
 /// subscriber has left RustDDS's whole send window (8,192 samples) unacknowledged.
 fn qos(reliable: bool, transient_local: bool, depth: usize, when_full: WhenFull) -> QosProfile {
@@ -584,9 +594,7 @@ async fn run_async(
     settings: Settings,
 ) -> Result<(), NodeError> {
     let domain = domain_id()?;
-    let context =
-        Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain))
-            .map_err(ros("creating the DDS participant"))?;
+    let context = new_context(domain).map_err(ros("creating the DDS participant"))?;
     // The participant's event and discovery loops, as they are now (see `dds_watch`).
     let dds_watch = DdsWatch::new().map_err(|e| NodeError::Ros(format!("DDS threads: {e}")))?;
     tracing::debug!("watching {} DDS threads", dds_watch.len());
