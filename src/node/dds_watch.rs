@@ -78,16 +78,22 @@ impl DdsWatch {
         self.threads.is_empty()
     }
 
-    /// `Err` naming each watched thread that is gone; `/proc` itself failing counts as no
-    /// loss (it says nothing about the threads).
+    /// `Err` naming each watched thread that is gone (its task is not there, or holds
+    /// another thread under a reused id). Reads only the watched threads' names, two small
+    /// reads per check.
     pub fn check(&self) -> Result<(), String> {
-        let Ok(now) = census() else {
-            return Ok(());
+        // Only a missing task is a loss: another error (no file descriptor free, say)
+        // says nothing about the thread.
+        let alive = |tid: u32, name: &str| match std::fs::read_to_string(format!(
+            "/proc/self/task/{tid}/comm"
+        )) {
+            Ok(now) => now.trim_end() == name,
+            Err(e) => e.kind() != std::io::ErrorKind::NotFound,
         };
         let lost: Vec<String> = self
             .threads
             .iter()
-            .filter(|(tid, name)| now.get(tid) != Some(name))
+            .filter(|(tid, name)| !alive(**tid, name))
             .map(|(tid, name)| format!("{} (thread {tid}, \"{name}\")", describe(name)))
             .collect();
         if lost.is_empty() {
