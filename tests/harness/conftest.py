@@ -94,3 +94,14 @@ def pytest_runtest_makereport(item, call):
 
 def pytest_sessionfinish(session, exitstatus):
     lh.NodeProcess.kill_all()
+
+
+@pytest.fixture
+def client(harness, node_factory, params_file):
+    """rclpy's parameter client of a node on the default parameters (`.node_proc`: the
+    node)."""
+    node = node_factory(params_file)
+    harness.handshake(outputs=("foot_target", "robot_description"))
+    c = lh.param_client(harness)
+    c.node_proc = node
+    return c

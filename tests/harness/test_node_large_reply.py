@@ -17,24 +17,6 @@ import pytest
 import legdh_harness as lh
 
 
-def result(future, timeout=10.0):
-    assert lh.wait_until(future.done, timeout), "parameter service call timed out"
-    return future.result()
-
-
-@pytest.fixture
-def client(harness, node_factory, params_file):
-    from rclpy.parameter_client import AsyncParameterClient
-
-    node = node_factory(params_file)
-    harness.handshake(outputs=("foot_target", "robot_description"))
-    c = AsyncParameterClient(harness.node, lh.NODE_NAME)
-    assert c.wait_for_services(timeout_sec=10.0), \
-        f"parameter services of /{lh.NODE_NAME} not found: {harness.node.get_service_names_and_types()}"
-    c.node_proc = node
-    return c
-
-
 def reply_bytes(response):
     from rclpy.serialization import serialize_message
 
@@ -50,9 +32,9 @@ def test_a_large_reply_arrives_and_later_replies_too(harness, client, copies, wi
 
     other = AsyncParameterClient(harness.add_node("legdh_other_client"), lh.NODE_NAME)
     assert other.wait_for_services(timeout_sec=10.0), "second parameter client found no services"
-    names = sorted(result(client.list_parameters([], 0)).result.names)
+    names = sorted(lh.call(client.list_parameters([], 0)).result.names)
     # Both clients' reply readers have matched the node's writers (one small call each).
-    assert len(result(other.describe_parameters(names[:1])).descriptors) == 1
+    assert len(lh.call(other.describe_parameters(names[:1])).descriptors) == 1
 
     t0 = lh.time.monotonic()
     future = client.describe_parameters(names * copies)
@@ -66,14 +48,14 @@ def test_a_large_reply_arrives_and_later_replies_too(harness, client, copies, wi
     print(f"{copies} x {len(names)} descriptors, {size} bytes: answered in {took * 1e3:.0f} ms")
 
     # The next requests, from the same client and from the other one.
-    assert result(client.get_parameters(["max_foot_step"]), timeout=2.0).values[0].double_value == 0.020
-    assert [d.name for d in result(client.describe_parameters(names), timeout=2.0).descriptors] == names
-    assert [d.name for d in result(other.describe_parameters(names), timeout=2.0).descriptors] == names
+    assert lh.call(client.get_parameters(["max_foot_step"]), timeout=2.0).values[0].double_value == 0.020
+    assert [d.name for d in lh.call(client.describe_parameters(names), timeout=2.0).descriptors] == names
+    assert [d.name for d in lh.call(other.describe_parameters(names), timeout=2.0).descriptors] == names
 
 
 def test_large_replies_back_to_back(client):
     """Three 400 KB replies in a row, then a small one, all answered, in order."""
-    names = sorted(result(client.list_parameters([], 0)).result.names)
+    names = sorted(lh.call(client.list_parameters([], 0)).result.names)
     futures = [client.describe_parameters(names * 16) for _ in range(3)]
     futures.append(client.describe_parameters(names[:2]))
     assert lh.wait_until(lambda: all(f.done() for f in futures), 3.0), \

@@ -15,33 +15,15 @@ EXPECTED = [
 ]
 
 
-def result(future, timeout=10.0):
-    assert lh.wait_until(future.done, timeout), "parameter service call timed out"
-    return future.result()
-
-
-@pytest.fixture
-def client(harness, node_factory, params_file):
-    from rclpy.parameter_client import AsyncParameterClient
-
-    node = node_factory(params_file)
-    harness.handshake(outputs=("foot_target", "robot_description"))
-    c = AsyncParameterClient(harness.node, lh.NODE_NAME)
-    assert c.wait_for_services(timeout_sec=10.0), \
-        f"parameter services of /{lh.NODE_NAME} not found: {harness.node.get_service_names_and_types()}"
-    c.node_proc = node
-    return c
-
-
 def get(client, names):
     from rclpy.parameter import parameter_value_to_python
 
-    r = result(client.get_parameters(names))
+    r = lh.call(client.get_parameters(names))
     return [parameter_value_to_python(v) for v in r.values]
 
 
 def test_list_and_get(client):
-    r = result(client.list_parameters([], 0))
+    r = lh.call(client.list_parameters([], 0))
     names = set(r.result.names)
     missing = [n for n in EXPECTED if n not in names]
     assert not missing, f"not listed: {missing}; listed: {sorted(names)}"
@@ -61,7 +43,7 @@ def test_valid_set_takes_effect_and_republishes_description(harness, client, tmp
     rd = harness.col["robot_description"]
     assert rd.wait_for(lambda m: True, 5.0) is not None
     n_rd = len(rd)
-    r = result(client.set_parameters([Parameter("patient.femur_length", value=0.46)]))
+    r = lh.call(client.set_parameters([Parameter("patient.femur_length", value=0.46)]))
     assert r.results[0].successful, r.results[0].reason
     assert get(client, ["patient.femur_length"]) == [0.46]
     # /robot_description republished with the new femur length (Pinocchio reads it).
@@ -89,7 +71,7 @@ def test_max_foot_step_parameter_is_live(harness, client):
     # range ends at 0.1 m). 0.5 s after the last command: 0.1 m/s, under max_foot_speed.
     assert harness.command({}, stamp=20_999_999_999) is not None  # the straight leg: the reference
     assert harness.command({"hip_flexion": 0.06}, stamp=21_000_000_000, timeout=0.5, pace=0.5) is None
-    r = result(client.set_parameters([Parameter("max_foot_step", value=0.06)]))
+    r = lh.call(client.set_parameters([Parameter("max_foot_step", value=0.06)]))
     assert r.results[0].successful, r.results[0].reason
     assert harness.command({"hip_flexion": 0.06}, stamp=21_000_000_001, pace=0.5) is not None
 
@@ -111,7 +93,7 @@ def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(harness, clien
 
     before = get(client, [name])
     rd_n = len(harness.col["robot_description"])
-    r = result(client.set_parameters([Parameter(name, value=value)]))
+    r = lh.call(client.set_parameters([Parameter(name, value=value)]))
     res = r.results[0]
     assert not res.successful, f"{name} = {value!r} was accepted"
     assert res.reason and any(w in res.reason for w in words), f"reason {res.reason!r}"
@@ -136,10 +118,10 @@ def test_atomic_set_valid_only_as_a_whole_is_accepted_whole(client):
     values = [[0.0, 1.0, 1.5, 2.0], [0.0, 0.01, 0.014, 0.02], [0.0, 0.0005, 0.001, 0.001],
               [0.0, 0.0, 0.0005, 0.001]]
     before = get(client, names)
-    alone = result(client.set_parameters([Parameter(names[0], value=values[0])])).results[0]
+    alone = lh.call(client.set_parameters([Parameter(names[0], value=values[0])])).results[0]
     assert not alone.successful and "one value per coupling.flexion_knots" in alone.reason, alone.reason
     assert [list(v) for v in get(client, names)] == [list(v) for v in before]
-    r = result(client.set_parameters_atomically([Parameter(n, value=v) for n, v in zip(names, values)]))
+    r = lh.call(client.set_parameters_atomically([Parameter(n, value=v) for n, v in zip(names, values)]))
     assert r.result.successful, r.result.reason
     assert [list(v) for v in get(client, names)] == values
 
@@ -150,7 +132,7 @@ def test_atomic_set_with_a_bad_member_changes_nothing(harness, client):
     from rclpy.parameter import Parameter
 
     before = get(client, ["max_foot_step", "joint_limits.knee_flexion.upper"])
-    r = result(client.set_parameters_atomically([Parameter("max_foot_step", value=0.005),
+    r = lh.call(client.set_parameters_atomically([Parameter("max_foot_step", value=0.005),
                                                  Parameter("joint_limits.knee_flexion.upper", value=-1.0)]))
     assert not r.result.successful
     assert "knee_flexion" in r.result.reason, r.result.reason
@@ -177,7 +159,7 @@ def test_a_huge_refused_value_is_answered_briefly_and_the_next_set_too(harness, 
     took = lh.time.monotonic() - t0
     assert not res.successful and says in res.reason, res.reason[:300]
     assert len(res.reason.encode()) < 1024, len(res.reason.encode())
-    r = result(client.set_parameters([Parameter("max_foot_step", value=0.019)]), timeout=2.0)
+    r = lh.call(client.set_parameters([Parameter("max_foot_step", value=0.019)]), timeout=2.0)
     assert r.results[0].successful, r.results[0].reason
     assert get(client, ["max_foot_step"]) == [0.019]
     lh.time.sleep(0.2)
