@@ -109,14 +109,6 @@ class LastDiagnostics:
         self.last = msg
 
 
-def vm_rss_kib(pid):
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    raise RuntimeError(f"no VmRSS for pid {pid}")
-
-
 def rss_by_mapping(pid):
     """{mapping: Rss KiB} from /proc/PID/smaps: [heap], [stack], anonymous (malloc's
     per-thread arenas and thread stacks) or the file, to say where growth lives."""
@@ -228,13 +220,13 @@ def main():
                 if not node.running():
                     print(f"the node exited ({node.proc.returncode}) after {i} commands\n{node.logs()}", flush=True)
                     break
-                rss.append(((time.perf_counter_ns() - start) / 1e9, vm_rss_kib(pid)))
+                rss.append(((time.perf_counter_ns() - start) / 1e9, lh.status_kib(pid, "VmRSS")[0]))
                 if maps_base is None and rss[-1][0] >= (60.0 if args.minutes >= 2 else 10.0):
                     maps_base = rss_by_mapping(pid)
             if (k + 1) % int(2 * RATE * 60) == 0:
                 now, cpu = time.perf_counter_ns(), bl.proc_stat(pid)[0]
                 minutes.append({"cpu_percent": 100 * (cpu - last_minute[1]) / ((now - last_minute[0]) / 1e9),
-                                "loadavg": os.getloadavg(), "rss_kib": vm_rss_kib(pid)})
+                                "loadavg": os.getloadavg(), "rss_kib": lh.status_kib(pid, "VmRSS")[0]})
                 last_minute = (now, cpu)
                 mi = len(minutes) - 1
                 lat = sorted(targets.latency_ms[mi])
@@ -246,7 +238,7 @@ def main():
             print(f"the node is not running ({node.proc.returncode})\n{node.logs()}")
             return 1
         end_s = (time.perf_counter_ns() - start) / 1e9
-        rss.append((end_s, vm_rss_kib(pid)))
+        rss.append((end_s, lh.status_kib(pid, "VmRSS")[0]))
         maps_end = rss_by_mapping(pid)
         machine1 = cpu_ticks()
         lh.wait_until(lambda: not targets.sent and tracking_stamps <= errors.seen, 3.0)

@@ -68,16 +68,6 @@ impl DdsWatch {
         Ok(Self { threads })
     }
 
-    /// The number of threads watched.
-    pub fn len(&self) -> usize {
-        self.threads.len()
-    }
-
-    /// Always false: a census is never empty.
-    pub fn is_empty(&self) -> bool {
-        self.threads.is_empty()
-    }
-
     /// `Err` naming each watched thread that is gone (its task is not there, or holds
     /// another thread under a reused id). Reads only the watched threads' names, two small
     /// reads per check.

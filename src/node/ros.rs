@@ -597,7 +597,7 @@ async fn run_async(
     let context = new_context(domain).map_err(ros("creating the DDS participant"))?;
     // The participant's event and discovery loops, as they are now (see `dds_watch`).
     let dds_watch = DdsWatch::new().map_err(|e| NodeError::Ros(format!("DDS threads: {e}")))?;
-    tracing::debug!("watching {} DDS threads", dds_watch.len());
+    tracing::debug!("watching the DDS threads {dds_watch:?}");
     let node_name = NodeName::new(&id.namespace, &id.name).map_err(ros("node name"))?;
     // ros2-client's parameter services are off: this node serves them from its gate, and
     // announces each accepted request as one ParameterEvent, as rcl does (ros2-client's

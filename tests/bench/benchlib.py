@@ -144,13 +144,7 @@ def proc_stat(pid):
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     ticks = int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
-    rss = hwm = None
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                rss = int(line.split()[1])
-            elif line.startswith("VmHWM:"):
-                hwm = int(line.split()[1])
+    rss, hwm = lh.status_kib(pid, "VmRSS", "VmHWM")
     return ticks / os.sysconf("SC_CLK_TCK"), rss, hwm
 
 

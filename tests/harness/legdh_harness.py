@@ -673,6 +673,20 @@ class Oracle:
         return lo, hi
 
 
+def status_kib(pid, *keys):
+    """The named kB fields of /proc/PID/status ("VmRSS", "VmHWM"), in the order asked."""
+    found = {}
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            key, _, rest = line.partition(":")
+            if key in keys:
+                found[key] = int(rest.split()[0])
+    missing = [k for k in keys if k not in found]
+    if missing:
+        raise RuntimeError(f"no {', '.join(missing)} in /proc/{pid}/status")
+    return tuple(found[k] for k in keys)
+
+
 def check_foot(msg, oracle, values):
     """`msg` is the foot target of `values`: Pinocchio's foot pose to 1e-9."""
     assert msg is not None, f"no foot target for {values}"

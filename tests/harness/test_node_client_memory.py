@@ -29,14 +29,6 @@ LIMIT_MIB = 2.0
 SETTLE = 4.0
 
 
-def rss_mib(pid):
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    raise AssertionError(f"no VmRSS for pid {pid}")
-
-
 def settled_rss_mib(node):
     """The node's resident size once the departures are processed: the lowest of five
     readings 0.25 s apart, after SETTLE s."""
@@ -44,7 +36,7 @@ def settled_rss_mib(node):
     readings = []
     for _ in range(5):
         assert node.running(), f"the node exited\n{node.logs()}"
-        readings.append(rss_mib(node.pid))
+        readings.append(lh.status_kib(node.pid, "VmRSS")[0] / 1024.0)
         time.sleep(0.25)
     return min(readings)
 
