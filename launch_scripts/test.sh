@@ -4,12 +4,13 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-# One-shot builds on a disk of unknown size: incremental caches and full debug info (80 MB
-# in each of the ~40 release test binaries, more in the ASan fuzz builds) only take disk;
-# line tables keep backtraces readable.
+# One-shot builds on a disk of unknown size: incremental caches only take room, and so does
+# debug info (70 MB in each of the ~40 release test binaries). The release builds carry none
+# (a panic still names its file and line), the unoptimised ones (patch tests, proptests, the
+# ASan fuzz smoke) line tables for readable backtraces.
 export CARGO_INCREMENTAL=0
+export CARGO_PROFILE_RELEASE_DEBUG=0
 export CARGO_PROFILE_DEV_DEBUG=line-tables-only
-export CARGO_PROFILE_RELEASE_DEBUG=line-tables-only
 disk() { echo "   disk: $(df -h --output=avail . | tail -1 | tr -d ' ') free"; }
 disk
 
