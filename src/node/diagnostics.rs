@@ -97,6 +97,21 @@ pub struct CommandStats {
 /// The command topics by their parameter name, the order of [`CommandStats::malformed`].
 pub const COMMAND_TOPICS: [&str; 2] = ["desired_joint_angles", "desired_joint_states"];
 
+/// One line of the totals, for the log at shutdown: what a run did, readable after it.
+impl std::fmt::Display for CommandStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "commands accepted {}, rejected {}, malformed {}; foot targets not sent {}, writer resets {}",
+            self.accepted,
+            self.rejected,
+            self.malformed.iter().sum::<u64>(),
+            self.targets.not_sent,
+            self.targets.resets
+        )
+    }
+}
+
 impl CommandStats {
     pub fn accept(&mut self) {
         self.accepted += 1;
@@ -340,6 +355,21 @@ mod tests {
 
     fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> &'a str {
         &s.values.iter().find(|v| v.key == key).unwrap().value
+    }
+
+    #[test]
+    fn the_shutdown_line_counts_every_kind() {
+        let mut s = CommandStats::default();
+        s.accept();
+        s.accept();
+        s.reject("knee_varus", "value NaN is not a finite number");
+        s.malformed(0, "truncated");
+        s.malformed(1, "truncated");
+        s.malformed(1, "truncated");
+        assert_eq!(
+            s.to_string(),
+            "commands accepted 2, rejected 1, malformed 3; foot targets not sent 0, writer resets 0"
+        );
     }
 
     #[test]

@@ -1030,6 +1030,7 @@ async fn run_async(
         }
     }
 
+    tracing::info!("at shutdown: {}", core.commands);
     // Stop the spinner first (it serves discovery), then the endpoints.
     node.stop_spinner();
     match tokio::time::timeout(Duration::from_secs(2), spin).await {
