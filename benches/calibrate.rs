@@ -10,10 +10,10 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use leg_dh::calibrate::{HipCentre, KneeCurves};
-use leg_dh::config::LegConfig;
 use leg_dh::measure::{Body, Outcome, Sample, Sampler, TrackedPose};
 use leg_dh::model::Joint;
 use leg_dh::node::learning::Learner;
+use leg_dh::params::LegConfig;
 use leg_dh::sim::{Preset, Session, SimOptions};
 
 #[path = "../tests/common/counting.rs"]
@@ -94,7 +94,7 @@ fn calibrate(c: &mut Criterion) {
 
     // Allocation counts (the per-estimator zero is also asserted by
     // tests/calibrate_no_alloc.rs on every test run).
-    let mut learner = Learner::new(&config).expect("learner");
+    let mut learner = Learner::new(&measurer, &config.uncertainty).expect("learner");
     allocations_per_call("Learner::update", 10_000, |i| {
         black_box(learner.update(&samples[i % n]));
     });
@@ -105,7 +105,7 @@ fn calibrate(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("calibrate");
     g.throughput(Throughput::Elements(1));
-    let mut learner = Learner::new(&config).expect("learner");
+    let mut learner = Learner::new(&measurer, &config.uncertainty).expect("learner");
     let mut i = 0usize;
     g.bench_function("learner_update", |b| {
         b.iter(|| {
@@ -149,7 +149,7 @@ fn calibrate(c: &mut Criterion) {
 
     // What the node does once a second with learning on: solve the estimate, take the
     // learned curves and build the message (allocates; not per sample).
-    let mut learner = Learner::new(&config).expect("learner");
+    let mut learner = Learner::new(&measurer, &config.uncertainty).expect("learner");
     for s in &samples {
         learner.update(s);
     }

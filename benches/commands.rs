@@ -11,11 +11,11 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use leg_dh::config::LegConfig;
 use leg_dh::model::{pelvis_from_w, Anatomical, Joint};
 use leg_dh::msgs::{Header, LegJointAngles, Time};
 use leg_dh::node::commands::{CommandGate, CommandModel, Placement};
 use leg_dh::node::core::Core;
+use leg_dh::params::LegConfig;
 use leg_dh::params::Settings;
 
 const L10: f64 = 0.372;
@@ -50,13 +50,13 @@ fn streamed(m: &CommandModel, n: usize, fraction: f64) -> (CommandGate, Anatomic
 fn commands(c: &mut Criterion) {
     let settings = Settings::defaults();
     let config = LegConfig::builtin();
-    let m = CommandModel {
-        leg: config.leg().expect("default"),
-        coupling: config.knee_coupling().expect("default"),
-        config,
-        limits: settings.node.limits,
-        apply_coupling: false,
-    };
+    let m = CommandModel::new(
+        &config,
+        config.leg().expect("default"),
+        config.knee_coupling().expect("default"),
+        settings.node.limits,
+        false,
+    );
     let place = Placement {
         frame_from_w: pelvis_from_w(),
         measured_foot: None,

@@ -6,8 +6,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use leg_dh::config::LegConfig;
 use leg_dh::model::{Anatomical, LegFrames};
+use leg_dh::params::LegConfig;
 
 #[path = "../tests/common/counting.rs"]
 mod counting;

@@ -7,8 +7,8 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use leg_dh::bag::TimedPose;
-use leg_dh::config::LegConfig;
 use leg_dh::measure::RigidPose;
+use leg_dh::params::LegConfig;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Poses of the default calibration (each body's frame on its segment) at a flexed

@@ -30,9 +30,8 @@ fn param_set(c: &mut Criterion) {
                 let (result, applied) = gate.set_atomically(request);
                 assert!(result.successful, "{}", result.reason);
                 let applied = applied.expect("a change");
-                core.reconfigure(applied.settings).expect("accepted");
-                let urdf = core.urdf().expect("accepted");
-                black_box((urdf, core.static_tf()))
+                core.apply(applied);
+                black_box((core.urdf().to_owned(), core.static_tf()))
             })
         });
     }

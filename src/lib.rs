@@ -7,7 +7,6 @@
 pub mod bag;
 pub mod calibrate;
 pub mod cli;
-pub mod config;
 pub mod measure;
 pub mod model;
 pub mod msgs;

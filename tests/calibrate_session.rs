@@ -11,8 +11,8 @@ use std::path::Path;
 
 use leg_dh::bag::{read_topic, BagWriter, PoseStamped};
 use leg_dh::cli::calibrate::{run, Calibration, Options};
-use leg_dh::config::LegConfig;
 use leg_dh::model::{Joint, SlidingCurve};
+use leg_dh::params::LegConfig;
 use leg_dh::sim::{simulate, Preset, Session, SimOptions};
 use nalgebra::{Point3, Vector3};
 

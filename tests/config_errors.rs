@@ -1,7 +1,7 @@
 //! Each malformed or invalid parameter file is refused with an error that names the key.
 
-use leg_dh::config::{ConfigError, LegConfig};
 use leg_dh::model::{Joint, Side};
+use leg_dh::params::{ConfigError, LegConfig};
 
 fn params(body: &str) -> String {
     let indented: String = body.lines().map(|l| format!("    {l}\n")).collect();

@@ -1,9 +1,9 @@
 //! Bad joint vectors against the default patient's limits: each is rejected naming the
 //! joint, its value and the limit, and nothing but `clamp` ever changes a value.
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::limits::{clamp, validate};
 use leg_dh::model::{Anatomical, Joint, JointError};
+use leg_dh::params::LegConfig;
 
 fn check(anat: Anatomical, procedure: &str) -> Result<(), JointError> {
     let c = LegConfig::builtin();

@@ -8,8 +8,8 @@
 use std::path::PathBuf;
 
 use leg_dh::bag::{read_tracking, TimedPose};
-use leg_dh::config::LegConfig;
 use leg_dh::model::{Side, JOINT_COUNT};
+use leg_dh::params::LegConfig;
 use leg_dh::replay;
 use leg_dh::sim::{simulate, SimOptions};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};

@@ -7,9 +7,9 @@ use std::collections::BTreeMap;
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 use proptest::prelude::*;
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::leg::{FOOT_FRAME, KNEE_FRAME, TIBIA_TOP_FRAME};
 use leg_dh::model::{pelvis_from_w, Anatomical, Joint, JointKind, Leg, Side, JOINT_COUNT};
+use leg_dh::params::LegConfig;
 use leg_dh::urdf::{LinkTree, ROOT_LINK};
 
 const TOL: f64 = 1e-12;
@@ -88,8 +88,7 @@ proptest! {
         let e = edges(&tree, &anat);
         let q = leg.to_dh(&anat);
         let frames = leg.frames(&q);
-        let root_w = tree.root_from_w();
-        prop_assert_eq!(max_diff(&root_w, &pelvis_from_w()), (0.0, 0.0));
+        let root_w = pelvis_from_w();
         let foot = root_w * leg.foot_pose(&q);
         let (dp, dr) = max_diff(&in_root(&e, "foot"), &foot);
         prop_assert!(dp < TOL && dr < TOL, "foot: {dp:e} m, {dr:e}");
@@ -137,8 +136,8 @@ fn every_urdf_joint_appears_once_with_the_urdf_parent_child_and_transform() {
     ]);
     for side in [Side::Right, Side::Left] {
         let c = config(side);
-        let robot = urdf_rs::read_from_string(&leg_dh::urdf::to_string(&c).unwrap()).unwrap();
-        let tree = LinkTree::from_config(&c).unwrap();
+        let tree = LinkTree::new(&c.leg().unwrap(), &c.limits);
+        let robot = urdf_rs::read_from_string(&tree.urdf().unwrap()).unwrap();
         let e = edges(&tree, &anat);
         assert_eq!(e.len(), robot.joints.len(), "{side:?}");
         assert_eq!(tree.joints().len(), robot.joints.len());
@@ -190,7 +189,10 @@ fn every_urdf_joint_appears_once_with_the_urdf_parent_child_and_transform() {
 
 #[test]
 fn fixed_joints_are_the_marker_frames() {
-    let tree = LinkTree::from_config(&LegConfig::builtin()).unwrap();
+    let tree = {
+        let c = LegConfig::builtin();
+        LinkTree::new(&c.leg().unwrap(), &c.limits)
+    };
     let fixed: Vec<(&str, &str)> = tree.fixed().map(|(p, c, _)| (p, c)).collect();
     assert_eq!(
         fixed,

@@ -1,9 +1,9 @@
 //! Angle extraction round-trips: known anatomical angles → rigid-body poses built here
 //! from plain rotations (not the model) → the measurement → the same angles to 1e-9.
 
-use leg_dh::config::LegConfig;
 use leg_dh::measure::{Calibration, RigidPose};
 use leg_dh::model::{Anatomical, Joint, Side, JOINT_COUNT};
+use leg_dh::params::LegConfig;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

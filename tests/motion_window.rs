@@ -7,9 +7,9 @@
 
 use std::time::{Duration, Instant};
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::{pelvis_from_w, Anatomical, Joint};
 use leg_dh::node::commands::{CommandGate, CommandModel, Placement};
+use leg_dh::params::LegConfig;
 use leg_dh::params::MotionLimits;
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 use proptest::prelude::*;
@@ -18,13 +18,13 @@ const L10: f64 = 0.372;
 
 fn model(limits: MotionLimits) -> CommandModel {
     let config = LegConfig::builtin();
-    CommandModel {
-        leg: config.leg().unwrap(),
-        coupling: config.knee_coupling().unwrap(),
-        config,
+    CommandModel::new(
+        &config,
+        config.leg().unwrap(),
+        config.knee_coupling().unwrap(),
         limits,
-        apply_coupling: false,
-    }
+        false,
+    )
 }
 
 fn root() -> Placement {

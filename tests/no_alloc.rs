@@ -37,7 +37,7 @@ fn kinematics_calls_do_not_allocate() {
 #[test]
 fn link_tree_transforms_do_not_allocate() {
     let leg = leg_dh::model::Leg::new(leg_dh::model::Side::Left, 0.453, 0.372).unwrap();
-    let limits = leg_dh::config::LegConfig::builtin().limits;
+    let limits = leg_dh::params::LegConfig::builtin().limits;
     let tree = leg_dh::urdf::LinkTree::new(&leg, &limits);
     let mut anat =
         leg_dh::model::Anatomical([0.01, 0.4, 0.1, -0.2, 1.2, 0.01, 0.05, 0.001, 0.002, 0.3]);
@@ -68,15 +68,15 @@ fn the_command_gate_does_not_allocate() {
     use leg_dh::model::{pelvis_from_w, Anatomical, Joint};
     use leg_dh::node::commands::{CommandGate, CommandModel, Placement};
     use std::time::{Duration, Instant};
-    let config = leg_dh::config::LegConfig::builtin();
+    let config = leg_dh::params::LegConfig::builtin();
     let limits = leg_dh::params::Settings::defaults().node.limits;
-    let m = CommandModel {
-        leg: config.leg().unwrap(),
-        coupling: config.knee_coupling().unwrap(),
-        config,
+    let m = CommandModel::new(
+        &config,
+        config.leg().unwrap(),
+        config.knee_coupling().unwrap(),
         limits,
-        apply_coupling: false,
-    };
+        false,
+    );
     let place = Placement {
         frame_from_w: pelvis_from_w(),
         measured_foot: None,

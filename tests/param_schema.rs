@@ -489,7 +489,7 @@ fn every_numeric_parameter_refuses_hostile_values_and_a_live_core_still_answers(
             );
             assert_eq!(gate.current()[&spec.name], value, "{why}");
             if let Some(a) = applied {
-                core.reconfigure(a.settings).unwrap();
+                core.apply(a);
             }
             if !drive(&mut core, &mut last, &mut clock, &why) {
                 held += 1;
@@ -501,7 +501,7 @@ fn every_numeric_parameter_refuses_hostile_values_and_a_live_core_still_answers(
                 r[0].reason
             );
             if let Some(a) = applied {
-                core.reconfigure(a.settings).unwrap();
+                core.apply(a);
             }
             assert!(
                 drive(

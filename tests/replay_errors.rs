@@ -1,6 +1,6 @@
 //! A bag the replay cannot use is refused with an error that names the topic.
 
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 
 #[path = "common/session.rs"]
 mod simulated;

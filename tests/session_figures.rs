@@ -2,7 +2,7 @@
 //! manoeuvres): the figures the README reports, checked against the simulator's ground
 //! truth, which is built from plain rotations and shares no code with the model.
 
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 use leg_dh::sim::{simulate, SimOptions};
 
 #[test]

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use leg_dh::bag::{read_topic, JointState, PointStamped};
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 use leg_dh::sim::motion::FlexionCurve;
 use leg_dh::sim::{
     simulate, Patient, Preset, Session, SimError, SimOptions, JOINT_STATES_TOPIC, KNEE_TOPIC,

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use leg_dh::bag::{read_topic, read_tracking, topics, JointState, PointStamped};
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 use leg_dh::sim::geometry::leg_pose;
 use leg_dh::sim::motion::{true_sliding, LOCKED_BELOW};
 use leg_dh::sim::{

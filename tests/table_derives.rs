@@ -6,10 +6,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::leg::FOOT_FRAME;
 use leg_dh::model::table::{LEFT, RIGHT};
 use leg_dh::model::{pelvis_from_w, Anatomical, Leg, LegTable, JOINT_COUNT};
+use leg_dh::params::LegConfig;
 use leg_dh::urdf::LinkTree;
 
 /// The right leg with three rows changed: an offset `a` on the knee-flexion link, a

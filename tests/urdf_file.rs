@@ -1,14 +1,19 @@
 //! `urdf/leg_9dof.urdf` is exactly what the code generates for the default patient, and
 //! its joints carry the canonical names and the configured limits.
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::{Joint, JOINT_NAMES};
+use leg_dh::params::LegConfig;
 
 const FILE: &str = include_str!("../urdf/leg_9dof.urdf");
 
 #[test]
 fn checked_in_urdf_equals_the_generated_one() {
-    let generated = leg_dh::urdf::to_string(&LegConfig::builtin()).unwrap();
+    let generated = {
+        let c = LegConfig::builtin();
+        leg_dh::urdf::LinkTree::new(&c.leg().unwrap(), &c.limits)
+            .urdf()
+            .unwrap()
+    };
     assert!(
         FILE == generated,
         "urdf/leg_9dof.urdf is stale: regenerate with `cargo run --release -- urdf -o urdf/leg_9dof.urdf`"

@@ -6,9 +6,9 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
-use leg_dh::config::LegConfig;
 use leg_dh::model::leg::{FOOT_FRAME, KNEE_FRAME, TIBIA_TOP_FRAME};
 use leg_dh::model::{pelvis_from_w, Anatomical, Side, JOINT_COUNT};
+use leg_dh::params::LegConfig;
 
 const TOL: f64 = 1e-12;
 
@@ -59,7 +59,9 @@ proptest! {
         config.side = side;
         config.femur_length = femur;
         config.tibia_length = tibia;
-        let text = leg_dh::urdf::to_string(&config).expect("a valid config gives a URDF");
+        let text = leg_dh::urdf::LinkTree::new(&config.leg().expect("a valid config gives a leg"), &config.limits)
+            .urdf()
+            .expect("a valid config gives a URDF");
         let dir = std::env::temp_dir().join(format!("leg_dh_urdf_k_{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let path = dir.join("leg.urdf");

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use leg_dh::bag::{read_topic, read_tracking, topics, JointState, PoseStamped};
-use leg_dh::config::LegConfig;
 use leg_dh::msgs::LegJointAngles;
+use leg_dh::params::LegConfig;
 use leg_dh_fuzz::Scratch;
 use libfuzzer_sys::fuzz_target;
 

@@ -4,8 +4,8 @@
 //! config, and `fk` runs with it.
 #![no_main]
 
-use leg_dh::config::LegConfig;
 use leg_dh::node::core::Core;
+use leg_dh::params::LegConfig;
 use leg_dh::params::Settings;
 use libfuzzer_sys::fuzz_target;
 
@@ -16,7 +16,6 @@ fuzz_target!(|data: &[u8]| {
     let Ok(config) = LegConfig::from_yaml_str(text) else {
         return;
     };
-    config.leg().expect("accepted config: leg");
     config
         .knee_coupling()
         .expect("accepted config: knee coupling");
@@ -24,7 +23,10 @@ fuzz_target!(|data: &[u8]| {
     config
         .procedure(None)
         .expect("accepted config: default procedure");
-    leg_dh::urdf::to_string(&config).expect("accepted config: urdf");
+    let leg = config.leg().expect("accepted config: leg");
+    leg_dh::urdf::LinkTree::new(&leg, &config.limits)
+        .urdf()
+        .expect("accepted config: urdf");
     let back = LegConfig::from_yaml_str(&config.to_params_yaml()).expect("own dump reads back");
     assert_eq!(
         back, config,

@@ -4,7 +4,7 @@
 #![no_main]
 
 use leg_dh::cli::fk::{parse_vector, run};
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

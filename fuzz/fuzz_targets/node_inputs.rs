@@ -17,7 +17,7 @@ use leg_dh::measure::Body;
 use leg_dh::msgs::{from_cdr, to_cdr, JointState, LegJointAngles, PoseStamped, RosMessage};
 use leg_dh::node::core::Core;
 use leg_dh::node::messages::TriggerRequest;
-use leg_dh::node::param_gate::{to_ros, Applied, ParamGate};
+use leg_dh::node::param_gate::{to_ros, Accepted, ParamGate};
 use leg_dh::params::{self, NodeId, Params};
 use leg_dh_fuzz::{frames, service_request, subscription_sample};
 use libfuzzer_sys::fuzz_target;
@@ -56,13 +56,12 @@ fn setup(flags: u8) -> Option<(Params, Core)> {
     Some((params, core))
 }
 
-fn apply(core: &mut Core, applied: Applied) {
+fn apply(core: &mut Core, applied: Accepted) {
     for (_, v) in &applied.changed {
         let _ = to_ros(v);
     }
-    core.reconfigure(applied.settings)
-        .expect("the gate accepted settings the core refuses");
-    sent(&core.urdf().expect("urdf of accepted settings"));
+    core.apply(applied);
+    sent(&core.urdf());
     if let Some(tf) = core.static_tf() {
         sent(&tf);
     }

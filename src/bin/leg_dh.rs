@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-use leg_dh::config::LegConfig;
+use leg_dh::params::LegConfig;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -340,7 +340,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 leg_dh::cli::output::refuse_inputs("--out", path, &[("--config", c)])?;
             }
             let config = load_config(config.as_ref())?;
-            let text = leg_dh::urdf::to_string(&config)?;
+            let text = leg_dh::urdf::LinkTree::new(&config.leg()?, &config.limits).urdf()?;
             match out {
                 Some(path) => {
                     let mut staged = leg_dh::cli::output::Staged::new();
@@ -352,7 +352,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Params { config, markdown } => {
             let text = match config {
-                Some(p) => leg_dh::config::read_params_file(&p)?,
+                Some(p) => leg_dh::params::read_params_file(&p)?,
                 None => String::new(),
             };
             let files: Vec<String> = if text.is_empty() { vec![] } else { vec![text] };

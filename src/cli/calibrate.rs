@@ -15,8 +15,8 @@ use anyhow::{bail, Context};
 use super::output::{self, Staged};
 use crate::bag::{read_tracking, TimedPose, TrackingStreams};
 use crate::calibrate::{knot_grid, HipCentre, HipEstimate, KneeCurves, KneeEstimate};
-use crate::config::LegConfig;
 use crate::model::Joint;
+use crate::params::LegConfig;
 use crate::params::{self, NodeId, Settings};
 use crate::replay::{self, Counts, Row};
 
@@ -281,7 +281,7 @@ pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calib
     if let Some(f) = &figure {
         output::check_file(f)?;
     }
-    let text = crate::config::read_params_file(&o.config)?;
+    let text = crate::params::read_params_file(&o.config)?;
     let node = NodeId::default();
     let (_, base) = params::load(&[text], &[], &node)
         .with_context(|| format!("config {}", o.config.display()))?;

@@ -5,8 +5,8 @@
 use std::io::{BufRead, Write};
 
 use super::fk::{next_line, Line, MAX_LINE_BYTES};
-use crate::config::LegConfig;
 use crate::model::coupling::KneeCoupling;
+use crate::params::LegConfig;
 
 pub const HEADER: &str = "knee_flexion,knee_sliding,knee_medial,knee_gap";
 

@@ -4,9 +4,9 @@ use std::io::{BufRead, Write};
 
 use serde::Serialize;
 
-use crate::config::LegConfig;
 use crate::model::limits::validate;
 use crate::model::{Anatomical, DhVariables, Leg, Procedure, JOINT_COUNT};
+use crate::params::LegConfig;
 
 #[derive(Debug, Serialize)]
 struct FkLine {

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::output::{self, Staged};
 use crate::bag::{read_topic, read_tracking, topics, JointState};
-use crate::config::LegConfig;
+use crate::params::LegConfig;
 use crate::replay::{self, plots, summary::Stats, Replay};
 
 /// Ground-truth topic the simulator writes; used when present.

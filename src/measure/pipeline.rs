@@ -83,8 +83,27 @@ impl Measurer {
         coupling: KneeCoupling,
         uncertainty: &UncertaintyInputs,
     ) -> Result<Self, MeasurerError> {
-        Ok(Self {
-            leg: Leg::new(side, femur_length, tibia_length)?,
+        let leg = Leg::new(side, femur_length, tibia_length)?;
+        Ok(Self::from_leg(
+            leg,
+            calibration,
+            limits,
+            coupling,
+            uncertainty,
+        ))
+    }
+
+    /// The pipeline of a leg already built (the node builds one leg per parameter set).
+    pub fn from_leg(
+        leg: Leg,
+        calibration: &Calibration,
+        limits: &JointLimits,
+        coupling: KneeCoupling,
+        uncertainty: &UncertaintyInputs,
+    ) -> Self {
+        let bound = bound(uncertainty, leg.femur_length(), leg.tibia_length());
+        Self {
+            leg,
             calibration: *calibration,
             pelvis_r_w: calibration
                 .model_frame_orientation
@@ -92,8 +111,18 @@ impl Measurer {
                 .into_inner(),
             limits: *limits,
             coupling,
-            bound: bound(uncertainty, femur_length, tibia_length),
-        })
+            bound,
+        }
+    }
+
+    /// The CT calibration in use.
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// The joint limits measured values are flagged against.
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
     }
 
     pub fn bound(&self) -> UncertaintyBound {

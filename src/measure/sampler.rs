@@ -271,8 +271,8 @@ fn measure<T>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::LegConfig;
     use crate::measure::Implausible;
+    use crate::params::LegConfig;
 
     fn sampler(tolerance_s: f64) -> Sampler<u32> {
         Sampler::new(tolerance_s, LegConfig::builtin().tracking.plausibility())

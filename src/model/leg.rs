@@ -108,6 +108,12 @@ pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
     )
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Legs built on this thread, for the tests that a parameter set builds one.
+    pub(crate) static BUILDS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 impl Leg {
     /// The DH links of `side`'s table (docs/model.md §3.1) with the CT lengths (L4 femur,
     /// L10 tibia).
@@ -129,6 +135,8 @@ impl Leg {
                 return Err(LegError::InvalidLength { name, value });
             }
         }
+        #[cfg(test)]
+        BUILDS.with(|b| b.set(b.get() + 1));
         let links = table.rows.map(|r| {
             let d = r.d
                 + match r.segment {

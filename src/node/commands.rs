@@ -8,17 +8,17 @@
 //! [`CommandGate::commit`] records a target only once it went out, so the limits always
 //! start from what a subscriber can have seen.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
 
-use crate::config::LegConfig;
 use crate::measure::{Calibration, RigidPose};
 use crate::model::limits::validate;
 
 pub use super::motion_window::angle_between;
-use crate::model::{Anatomical, Joint, JointError, KneeCoupling, Leg};
-use crate::params::MotionLimits;
+use crate::model::{Anatomical, Joint, JointError, JointLimits, KneeCoupling, Leg, Procedure};
+use crate::params::{procedure_named, LegConfig, MotionLimits};
 
 use super::command_clock::StampError;
 use super::motion_window::{Breach, MotionWindow};
@@ -94,14 +94,45 @@ impl Rejection {
     }
 }
 
-/// What a command is checked against: rebuilt whenever a parameter changes.
+/// What a command is checked against: part of the node's model, built once per accepted
+/// parameter set.
 #[derive(Debug, Clone)]
 pub struct CommandModel {
-    pub config: LegConfig,
+    /// The patient's leg.
     pub leg: Leg,
+    /// The knee translations as curves of flexion.
     pub coupling: KneeCoupling,
+    /// The joint limits (rad, m), the same ones the measurement flags against.
+    pub joint_limits: JointLimits,
+    /// The configured procedures by name.
+    pub procedures: BTreeMap<String, Procedure>,
+    /// The procedure of a command that names none.
+    pub default_procedure: String,
+    /// The limits between published foot targets.
     pub limits: MotionLimits,
+    /// Replace the commanded knee translations by the coupling curves of flexion.
     pub apply_coupling: bool,
+}
+
+impl CommandModel {
+    /// The command model of `patient`'s built `leg` and `coupling`.
+    pub fn new(
+        patient: &LegConfig,
+        leg: Leg,
+        coupling: KneeCoupling,
+        limits: MotionLimits,
+        apply_coupling: bool,
+    ) -> Self {
+        Self {
+            leg,
+            coupling,
+            joint_limits: patient.limits,
+            procedures: patient.procedures.clone(),
+            default_procedure: patient.procedure.clone(),
+            limits,
+            apply_coupling,
+        }
+    }
 }
 
 /// An accepted command: the joint vector the model was run on, the vector as commanded
@@ -195,14 +226,12 @@ impl CommandGate {
         place: &Placement,
         now: Instant,
     ) -> Result<Accepted, Rejection> {
-        let proc = model
-            .config
-            .procedure(Some(procedure))
-            .map_err(|e| Rejection::Procedure(strip_procedure(&e.to_string())))?;
-        validate(&anat, &model.config.limits, proc)?;
+        let proc = procedure_named(&model.procedures, &model.default_procedure, procedure)
+            .map_err(Rejection::Procedure)?;
+        validate(&anat, &model.joint_limits, proc)?;
         let run = if model.apply_coupling {
             let run = model.coupling.apply(&anat);
-            validate(&run, &model.config.limits, proc)?;
+            validate(&run, &model.joint_limits, proc)?;
             run
         } else {
             anat
@@ -287,10 +316,6 @@ impl CommandGate {
     }
 }
 
-fn strip_procedure(s: &str) -> String {
-    s.strip_prefix("procedure: ").unwrap_or(s).to_owned()
-}
-
 /// W in the tracking frame: the pelvis body's pose composed with the calibration
 /// (hip centre and W's axes in the pelvis body's frame).
 pub fn tracking_from_w(pelvis: &RigidPose, calibration: &Calibration) -> IsometryMatrix3<f64> {
@@ -326,13 +351,13 @@ mod tests {
 
     fn model(step: f64) -> CommandModel {
         let config = LegConfig::builtin();
-        CommandModel {
-            leg: config.leg().unwrap(),
-            coupling: config.knee_coupling().unwrap(),
-            config,
-            limits: limits(step),
-            apply_coupling: false,
-        }
+        CommandModel::new(
+            &config,
+            config.leg().unwrap(),
+            config.knee_coupling().unwrap(),
+            limits(step),
+            false,
+        )
     }
 
     fn root() -> Placement {
@@ -650,7 +675,7 @@ mod tests {
         let mut turn = with(Joint::HipRotation, 0.69);
         turn.set(Joint::KneeRotation, 0.52);
         let mut m = m;
-        for l in &mut m.config.limits.0 {
+        for l in &mut m.joint_limits.0 {
             (l.lower, l.upper) = (-3.0, 3.0);
         }
         match g.check(&m, turn, "", &place, now) {
@@ -761,12 +786,14 @@ mod tests {
             max_foot_angular_speed: 100.0,
             motion_window: 1.0,
         };
-        let model = |apply_coupling| CommandModel {
-            leg: config.leg().unwrap(),
-            coupling: config.knee_coupling().unwrap(),
-            config: config.clone(),
-            limits: wide,
-            apply_coupling,
+        let model = |apply_coupling| {
+            CommandModel::new(
+                &config,
+                config.leg().unwrap(),
+                config.knee_coupling().unwrap(),
+                wide,
+                apply_coupling,
+            )
         };
         let check = |m: &CommandModel| {
             CommandGate::new()

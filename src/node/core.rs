@@ -8,29 +8,20 @@ use std::time::Instant;
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
 use super::command_clock::{CommandClock, Judged};
-use super::commands::{tracking_from_w, Accepted, CommandGate, CommandModel, Placement, Rejection};
+use super::commands::{tracking_from_w, Accepted, CommandGate, Placement, Rejection};
 use super::diagnostics::{self, CommandStats, TrackingOutputs};
 use super::learning::Learner;
 use super::messages::{
     DiagnosticArray, Header, JointState, KneeCalibration, LegJointAngles, ModelError, Point, Pose,
     PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped,
 };
+use super::model::{BuildError, NodeModel, TargetFrame};
+use super::param_gate;
 use super::tracking::{Sample, TrackingState};
-use crate::measure::{Body, Measurer, RigidPose, TrackedPose};
+use crate::measure::{Body, RigidPose, TrackedPose};
 use crate::model::{pelvis_from_w, JOINT_NAMES};
 use crate::params::{Settings, Value};
-use crate::urdf::LinkTree;
-
-/// The URDF root: the default `foot_target_frame`, in which targets need no tracking.
-pub const URDF_ROOT: &str = "pelvis";
-
-#[derive(Debug, thiserror::Error)]
-pub enum CoreError {
-    #[error("model: {0}")]
-    Model(String),
-    #[error("{0}")]
-    Param(String),
-}
+use crate::urdf::ROOT_LINK;
 
 /// What one tracked pose makes the node publish.
 #[derive(Debug, Default)]
@@ -42,77 +33,33 @@ pub struct PoseOutputs {
     pub samples: Vec<(ModelError, JointState, Option<TFMessage>)>,
 }
 
+/// The node's behaviour: the settings and the model built from them (swapped whole when
+/// a parameter set is accepted), and the state the messages change.
 pub struct Core {
     settings: Settings,
-    model: CommandModel,
-    measurer: Measurer,
-    /// The URDF's joints, for /tf and /tf_static.
-    tree: LinkTree,
+    model: NodeModel,
+    /// The node's name, which names its diagnostic statuses.
+    name: String,
+    /// Everything that changes as messages arrive.
+    pub state: State,
+}
+
+/// The Data beside the [`NodeModel`]: what the messages change.
+pub struct State {
     /// With `coupling.learn`: what the tracking teaches of this patient.
     learner: Option<Learner>,
     gate: CommandGate,
     /// The command stream's stamps against their arrivals.
     clock: CommandClock,
     tracking: TrackingState,
-    /// The node's name, which names its diagnostic statuses.
-    name: String,
+    /// Commands accepted and refused, and the foot-target sends.
     pub commands: CommandStats,
+    /// The measurement outputs' sends.
     pub outputs: TrackingOutputs,
     /// The last accepted command, its arrival and its judged stamp, until its target is
     /// sent.
     pending: Option<(Accepted, Instant, Judged)>,
     samples: Vec<Sample>,
-}
-
-fn command_model(s: &Settings) -> Result<(CommandModel, Measurer, LinkTree), CoreError> {
-    let c = &s.config;
-    let model = CommandModel {
-        leg: c.leg().map_err(|e| CoreError::Model(e.to_string()))?,
-        coupling: c
-            .knee_coupling()
-            .map_err(|e| CoreError::Model(e.to_string()))?,
-        config: c.clone(),
-        limits: s.node.limits,
-        apply_coupling: s.node.apply_coupling_to_commands,
-    };
-    let measurer = c.measurer().map_err(|e| CoreError::Model(e.to_string()))?;
-    let tree = LinkTree::from_config(c).map_err(|e| CoreError::Model(e.to_string()))?;
-    Ok((model, measurer, tree))
-}
-
-fn learner(s: &Settings) -> Result<Option<Learner>, CoreError> {
-    if !s.node.learn {
-        return Ok(None);
-    }
-    Learner::new(&s.config).map(Some).map_err(CoreError::Model)
-}
-
-/// Whether [`Core::new`] and [`Core::reconfigure`] take these settings: the parameter
-/// gate accepts nothing they would refuse, so what GetParameters says is what the node
-/// runs.
-pub fn check(s: &Settings) -> Result<(), CoreError> {
-    let (_, _, tree) = command_model(s)?;
-    learner(s)?;
-    check_target_frame(s, &tree)
-}
-
-/// Any frame but the root is the tracker's; one of the leg's own links would say the
-/// targets were in a frame they are not in.
-fn check_target_frame(s: &Settings, tree: &LinkTree) -> Result<(), CoreError> {
-    let n = &s.node;
-    if n.foot_target_frame != URDF_ROOT {
-        if let Some(link) = tree.joints().iter().map(|j| j.child).find(|link| {
-            n.foot_target_frame == *link
-                || n.foot_target_frame == format!("{}{link}", n.frame_prefix)
-        }) {
-            return Err(CoreError::Param(format!(
-                "foot_target_frame: '{}' is the leg's link '{link}'; targets are in '{URDF_ROOT}' \
-                 (the URDF root) or in the tracker's frame",
-                n.foot_target_frame
-            )));
-        }
-    }
-    Ok(())
 }
 
 fn pose_msg(header: Header, t: &IsometryMatrix3<f64>) -> PoseStamped {
@@ -137,101 +84,106 @@ fn pose_msg(header: Header, t: &IsometryMatrix3<f64>) -> PoseStamped {
 }
 
 impl Core {
-    pub fn new(settings: Settings, name: &str) -> Result<Self, CoreError> {
-        let (model, measurer, tree) = command_model(&settings)?;
-        check_target_frame(&settings, &tree)?;
-        Ok(Self {
-            learner: learner(&settings)?,
-            tree,
-            tracking: TrackingState::new(
-                settings.config.tracking.pairing_tolerance,
-                settings.config.tracking.plausibility(),
-                settings.node.tracking_timeout,
-            ),
-            settings,
-            model,
-            measurer,
-            gate: CommandGate::new(),
-            clock: CommandClock::new(),
-            name: name.to_owned(),
-            commands: CommandStats::default(),
-            outputs: TrackingOutputs::default(),
-            pending: None,
-            samples: Vec::new(),
-        })
+    /// A core for `settings`, its model built here (at start; later sets come built).
+    pub fn new(settings: Settings, name: &str) -> Result<Self, BuildError> {
+        let model = NodeModel::new(&settings)?;
+        Ok(Self::with_model(settings, model, name))
     }
 
+    /// A core for `settings` and the model built from them.
+    pub fn with_model(settings: Settings, model: NodeModel, name: &str) -> Self {
+        Self {
+            state: State {
+                learner: model.learner.clone(),
+                tracking: TrackingState::new(
+                    settings.config.tracking.pairing_tolerance,
+                    settings.config.tracking.plausibility(),
+                    settings.node.tracking_timeout,
+                ),
+                gate: CommandGate::new(),
+                clock: CommandClock::new(),
+                commands: CommandStats::default(),
+                outputs: TrackingOutputs::default(),
+                pending: None,
+                samples: Vec::new(),
+            },
+            settings,
+            model,
+            name: name.to_owned(),
+        }
+    }
+
+    /// The settings the node runs with.
     pub fn settings(&self) -> &Settings {
         &self.settings
     }
 
-    /// A validated parameter change: applies from the next message on. The motion
-    /// limits keep starting from the last published target, so a model change that
-    /// would move the foot is judged as a move: a change bigger than the limits holds
-    /// targets until a command within them arrives.
-    pub fn reconfigure(&mut self, settings: Settings) -> Result<(), CoreError> {
-        let (model, measurer, tree) = command_model(&settings)?;
+    /// The model the node runs with.
+    pub fn model(&self) -> &NodeModel {
+        &self.model
+    }
+
+    /// An accepted parameter set: applies from the next message on. The motion limits
+    /// keep starting from the last published target, so a model change that would move
+    /// the foot is judged as a move: a change bigger than the limits holds targets until
+    /// a command within them arrives.
+    pub fn apply(&mut self, accepted: param_gate::Accepted) {
+        let param_gate::Accepted {
+            settings, model, ..
+        } = accepted;
         // Learning goes on across a change of a node limit, and starts again when the
         // model it learns under changes.
         if settings.config != self.settings.config
             || settings.node.learn != self.settings.node.learn
         {
-            self.learner = learner(&settings)?;
+            self.state.learner = model.learner.clone();
         }
-        self.tree = tree;
-        self.tracking.reconfigure(
+        self.state.tracking.reconfigure(
             settings.config.tracking.pairing_tolerance,
             settings.config.tracking.plausibility(),
             settings.node.tracking_timeout,
         );
         self.model = model;
-        self.measurer = measurer;
         self.settings = settings;
-        Ok(())
     }
 
-    pub fn urdf(&self) -> Result<String, CoreError> {
-        crate::urdf::to_string(&self.settings.config).map_err(|e| CoreError::Model(e.to_string()))
+    /// The URDF text of the model.
+    pub fn urdf(&self) -> &str {
+        &self.model.urdf
     }
 
     /// The frame id foot targets are published in.
-    pub fn target_frame(&self) -> String {
-        let n = &self.settings.node;
-        if n.foot_target_frame == URDF_ROOT {
-            format!("{}{URDF_ROOT}", n.frame_prefix)
-        } else {
-            n.foot_target_frame.clone()
-        }
+    pub fn target_frame(&self) -> &str {
+        self.model.target_frame.id()
     }
 
     /// The published frame from W now, and the measured foot in it.
     fn placement(&self, now: Instant) -> Result<Placement, Rejection> {
-        let n = &self.settings.node;
-        let frame_from_w = if n.foot_target_frame == URDF_ROOT {
-            pelvis_from_w()
-        } else {
-            let (pelvis, frame) =
-                self.tracking
-                    .fresh_pelvis(now)
-                    .ok_or_else(|| Rejection::PelvisStale {
-                        frame: n.foot_target_frame.clone(),
-                    })?;
-            if frame != n.foot_target_frame {
-                return Err(Rejection::PelvisFrame {
-                    want: n.foot_target_frame.clone(),
-                    got: frame.to_owned(),
-                });
+        let frame_from_w = match &self.model.target_frame {
+            TargetFrame::Root(_) => pelvis_from_w(),
+            TargetFrame::Tracker(want) => {
+                let (pelvis, frame) = self.state.tracking.fresh_pelvis(now).ok_or_else(|| {
+                    Rejection::PelvisStale {
+                        frame: want.clone(),
+                    }
+                })?;
+                if frame != want {
+                    return Err(Rejection::PelvisFrame {
+                        want: want.clone(),
+                        got: frame.to_owned(),
+                    });
+                }
+                tracking_from_w(pelvis, self.model.measurer.calibration())
             }
-            tracking_from_w(pelvis, &self.settings.config.calibration)
         };
         // The measured foot's position, and its orientation from the measured angles (the
         // knee translations turn nothing); only the first target is judged from it.
-        let first = !self.gate.published();
+        let first = !self.state.gate.published();
         let measured_foot = first
-            .then(|| self.tracking.fresh_measured_foot_w(now))
+            .then(|| self.state.tracking.fresh_measured_foot_w(now))
             .flatten()
             .map(|(p, angles)| {
-                let m = &self.model.leg;
+                let m = &self.model.command.leg;
                 let mut foot = m.foot_pose(&m.to_dh(&angles));
                 foot.translation.vector = p;
                 frame_from_w * foot
@@ -256,19 +208,19 @@ impl Core {
     ) -> Result<PoseStamped, Rejection> {
         match result {
             Ok((acc, judged)) => {
-                self.commands.accept();
+                self.state.commands.accept();
                 let msg = pose_msg(
                     Header {
                         stamp,
-                        frame_id: self.target_frame(),
+                        frame_id: self.target_frame().to_owned(),
                     },
                     &acc.target,
                 );
-                self.pending = Some((acc, now, judged));
+                self.state.pending = Some((acc, now, judged));
                 Ok(msg)
             }
             Err(e) => {
-                self.commands.reject(e.field(), &e.to_string());
+                self.state.commands.reject(e.field(), &e.to_string());
                 Err(e)
             }
         }
@@ -281,13 +233,21 @@ impl Core {
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         let r = self
+            .state
             .clock
             .judge(msg.header.stamp, now, self.max_delay())
             .map_err(Rejection::from)
             .and_then(|judged| {
                 let place = self.placement(now)?;
-                self.gate
-                    .check(&self.model, msg.anatomical(), &msg.procedure, &place, now)
+                self.state
+                    .gate
+                    .check(
+                        &self.model.command,
+                        msg.anatomical(),
+                        &msg.procedure,
+                        &place,
+                        now,
+                    )
                     .map(|acc| (acc, judged))
             });
         self.finish(r, msg.header.stamp, now)
@@ -300,14 +260,19 @@ impl Core {
         now: Instant,
     ) -> Result<PoseStamped, Rejection> {
         let r = self
+            .state
             .clock
             .judge(msg.header.stamp, now, self.max_delay())
             .map_err(Rejection::from)
             .and_then(|judged| {
-                let a = self.gate.merge_joint_state(&msg.name, &msg.position)?;
+                let a = self
+                    .state
+                    .gate
+                    .merge_joint_state(&msg.name, &msg.position)?;
                 let place = self.placement(now)?;
-                self.gate
-                    .check(&self.model, a, "", &place, now)
+                self.state
+                    .gate
+                    .check(&self.model.command, a, "", &place, now)
                     .map(|acc| (acc, judged))
             });
         self.finish(r, msg.header.stamp, now)
@@ -318,10 +283,10 @@ impl Core {
     /// limits and of JointState merges: otherwise two accepted steps, the first never
     /// sent, would reach the robot as one jump of twice `max_foot_step`.
     pub fn target_sent(&mut self, sent: bool) {
-        if let Some((acc, at, judged)) = self.pending.take() {
+        if let Some((acc, at, judged)) = self.state.pending.take() {
             if sent {
-                self.gate.commit(&self.model, &acc, at);
-                self.clock.accept(&judged, at);
+                self.state.gate.commit(&self.model.command, &acc, at);
+                self.state.clock.accept(&judged, at);
             }
         }
     }
@@ -331,6 +296,7 @@ impl Core {
         let n = &self.settings.node;
         n.publish_tf.then(|| TFMessage {
             transforms: self
+                .model
                 .tree
                 .fixed()
                 .map(|(parent, child, t)| self.transform(Time::now(), parent, child, &t))
@@ -359,9 +325,9 @@ impl Core {
     /// `<tracking frame> → pelvis` on /tf from a pelvis pose and the calibration, so a
     /// target in the tracker's frame can be related to the URDF whenever it can be made.
     fn pelvis_tf(&self, stamp_ns: i64, pelvis: &RigidPose, frame: &str) -> TFMessage {
-        let root = tracking_from_w(pelvis, &self.settings.config.calibration)
-            * self.tree.root_from_w().inverse();
-        let mut t = self.transform(Time::from_nanos(stamp_ns), "", URDF_ROOT, &root);
+        let root =
+            tracking_from_w(pelvis, self.model.measurer.calibration()) * pelvis_from_w().inverse();
+        let mut t = self.transform(Time::from_nanos(stamp_ns), "", ROOT_LINK, &root);
         t.header.frame_id = frame.to_owned();
         TFMessage {
             transforms: vec![t],
@@ -373,9 +339,11 @@ impl Core {
     fn sample_tf(&self, s: &Sample) -> TFMessage {
         let stamp = Time::from_nanos(s.stamp_ns);
         let mut transforms = Vec::with_capacity(JOINT_NAMES.len());
-        self.tree.moving(&s.measurement.angles, |parent, child, t| {
-            transforms.push(self.transform(stamp, parent, child, t))
-        });
+        self.model
+            .tree
+            .moving(&s.measurement.angles, |parent, child, t| {
+                transforms.push(self.transform(stamp, parent, child, t))
+            });
         TFMessage { transforms }
     }
 
@@ -397,20 +365,22 @@ impl Core {
             tag: now,
         };
         let stamp_ns = pose.stamp_ns;
-        self.samples.clear();
-        let taken = self
-            .tracking
-            .push(body, pose, &self.measurer, &mut self.samples);
+        self.state.samples.clear();
+        let taken =
+            self.state
+                .tracking
+                .push(body, pose, &self.model.measurer, &mut self.state.samples);
         let pelvis_tf = if body == Body::Pelvis && taken && self.settings.node.publish_tf {
             // A pelvis pose that was taken but does not make a rigid pose is no longer fresh.
-            self.tracking
+            self.state
+                .tracking
                 .fresh_pelvis(now)
                 .map(|(p, frame)| self.pelvis_tf(stamp_ns, p, frame))
         } else {
             None
         };
-        let mut samples = Vec::with_capacity(self.samples.len());
-        for s in &self.samples {
+        let mut samples = Vec::with_capacity(self.state.samples.len());
+        for s in &self.state.samples {
             let header = Header {
                 stamp: Time::from_nanos(s.stamp_ns),
                 frame_id: s.frame_id.clone(),
@@ -425,7 +395,7 @@ impl Core {
             let tf = self.settings.node.publish_tf.then(|| self.sample_tf(s));
             let mut error = ModelError::from_measurement(header, &s.measurement);
             // A sample the learned model cannot measure keeps the configured coupled error.
-            if let Some(learned) = self.learner.as_mut().and_then(|l| l.update(s)) {
+            if let Some(learned) = self.state.learner.as_mut().and_then(|l| l.update(s)) {
                 error.set_coupled(&learned);
             }
             samples.push((error, joints, tf));
@@ -437,14 +407,14 @@ impl Core {
     /// `model_error`'s coupled error (commands, joint states and /tf keep the configured
     /// model until the estimate is applied), and the estimate to publish.
     pub fn learn_tick(&mut self) -> Option<KneeCalibration> {
-        let l = self.learner.as_mut()?;
+        let l = self.state.learner.as_mut()?;
         let e = l.tick();
         Some(l.message(&e, Time::now()))
     }
 
     /// The parameters `~/apply_calibration` would set, or why not.
     pub fn calibration_request(&self) -> Result<Vec<(String, Value)>, String> {
-        let l = self.learner.as_ref().ok_or_else(|| {
+        let l = self.state.learner.as_ref().ok_or_else(|| {
             "coupling.learn is false: nothing has been learned (set it true and sweep the leg)"
                 .to_owned()
         })?;
@@ -454,47 +424,51 @@ impl Core {
     /// A message on a command topic (an index into [`diagnostics::COMMAND_TOPICS`]) that
     /// did not decode.
     pub fn malformed_command(&mut self, topic: usize, why: &str) {
-        self.commands.malformed(topic, why);
+        self.state.commands.malformed(topic, why);
     }
 
     /// A message on a tracking topic that did not decode.
     pub fn malformed_pose(&mut self, body: Body, why: &str, now: Instant) {
-        self.tracking.malformed(body, why, now);
+        self.state.tracking.malformed(body, why, now);
     }
 
     /// Tracking faults (time faults, refused frames, full queues, malformed messages)
     /// since the last call: (kind, what), for throttled logging.
     pub fn tracking_faults(&mut self) -> Vec<(&'static str, String)> {
-        self.tracking.take_faults()
+        self.state.tracking.take_faults()
     }
 
     /// Staleness check: `Some(stale)` when tracking went stale or fresh again.
     pub fn tick(&mut self, now: Instant) -> Option<bool> {
-        self.tracking.tick(now)
+        self.state.tracking.tick(now)
     }
 
     /// When [`tick`](Self::tick) must run next without a new pose (`None`: no need).
     pub fn next_tick(&self, now: Instant) -> Option<Instant> {
-        self.tracking.next_check(now)
+        self.state.tracking.next_check(now)
     }
 
     pub fn diagnostics(&self, now: Instant) -> DiagnosticArray {
-        let stale = self.tracking.stale_bodies(now);
+        let stale = self.state.tracking.stale_bodies(now);
         diagnostics::array(
             Time::now(),
             vec![
-                diagnostics::commands_status(&self.name, &self.commands, stale.iter().any(|s| *s)),
+                diagnostics::commands_status(
+                    &self.name,
+                    &self.state.commands,
+                    stale.iter().any(|s| *s),
+                ),
                 diagnostics::tracking_status(
                     &self.name,
-                    &self.tracking.counts,
+                    &self.state.tracking.counts,
                     stale,
-                    self.tracking.last_invalid,
-                    self.tracking.fault_active(now),
-                    &self.outputs,
+                    self.state.tracking.last_invalid,
+                    self.state.tracking.fault_active(now),
+                    &self.state.outputs,
                 ),
                 diagnostics::calibration_status(
                     &self.name,
-                    self.learner.as_ref().map(|l| diagnostics::Learning {
+                    self.state.learner.as_ref().map(|l| diagnostics::Learning {
                         samples: l.samples(),
                         outliers: l.outliers(),
                         applicable: self.calibration_request().map(|_| ()),
@@ -517,6 +491,15 @@ mod tests {
         let mut s = Settings::defaults();
         s.node.limits.max_foot_step = step;
         s
+    }
+
+    /// `s` as the parameter gate hands an accepted set over.
+    fn accepted(s: Settings) -> param_gate::Accepted {
+        param_gate::Accepted {
+            model: NodeModel::new(&s).unwrap(),
+            settings: s,
+            changed: Vec::new(),
+        }
     }
 
     fn core(step: f64) -> Core {
@@ -601,7 +584,7 @@ mod tests {
         let mut c = core(0.02);
         let now = Instant::now();
         let t = c.on_angles(&stamped(angles(0.05), now), now).unwrap();
-        assert_eq!(t.header.frame_id, URDF_ROOT);
+        assert_eq!(t.header.frame_id, ROOT_LINK);
         assert_eq!(t.header.stamp, stamp_at(now));
         // Knee flexion swings the foot back: posterior is -x in the URDF root.
         assert!((t.pose.position.x + L10 * 0.05f64.sin()).abs() < 1e-12);
@@ -616,16 +599,16 @@ mod tests {
         let now = Instant::now();
         track(&mut c, 1, "optitrack", [1.0, 0.0, 0.0], ID, now);
         let t = c.on_angles(&stamped(angles(0.0), now), now).unwrap();
-        assert_eq!(t.header.frame_id, URDF_ROOT);
+        assert_eq!(t.header.frame_id, ROOT_LINK);
         assert!((t.pose.position.z + 0.825).abs() < 1e-12 && t.pose.position.x.abs() < 1e-12);
         let later = now + Duration::from_millis(200);
-        assert!(c.tracking.is_stale(later));
+        assert!(c.state.tracking.is_stale(later));
         assert_eq!(
             c.on_angles(&stamped(angles(0.0), later), later)
                 .unwrap()
                 .header
                 .frame_id,
-            URDF_ROOT
+            ROOT_LINK
         );
         // A frame prefix names the same root.
         let mut s = settings(0.02);
@@ -666,7 +649,7 @@ mod tests {
             .on_angles(&stamped(angles(0.0), later), later)
             .unwrap_err();
         assert!(e.to_string().contains("'optitrack'"), "{e}");
-        assert_eq!(c.commands.rejected, 3);
+        assert_eq!(c.state.commands.rejected, 3);
     }
 
     #[test]
@@ -763,7 +746,7 @@ mod tests {
         for (stamp, at, field) in cases {
             assert_eq!(send(&mut c, 0.0, stamp, at), Err(field), "{stamp:?}");
         }
-        assert_eq!(c.commands.rejected, 5);
+        assert_eq!(c.state.commands.rejected, 5);
         // The stream goes on.
         assert!(send(&mut c, 0.0, stamp_at(ms(305)), ms(306)).is_ok());
     }
@@ -795,7 +778,7 @@ mod tests {
         );
         let d = c.diagnostics(Instant::now());
         assert_eq!(d.status[0].level, diagnostics::WARN);
-        assert_eq!(c.commands.rejected, 3);
+        assert_eq!(c.state.commands.rejected, 3);
         assert_eq!(
             c.on_angles(&stamped(angles(1.0), Instant::now()), Instant::now())
                 .unwrap_err()
@@ -863,7 +846,7 @@ mod tests {
         c.target_sent(true);
         let mut s = c.settings().clone();
         s.config.femur_length = 0.60;
-        c.reconfigure(s).unwrap();
+        c.apply(accepted(s));
         // The same command: the foot is 0.147 m lower in the new model.
         let e = c
             .on_angles(&stamped(angles(0.0), sec(now, 1)), sec(now, 1))
@@ -962,8 +945,8 @@ mod tests {
         const STEP: i64 = 10_000_000;
         // The straight leg with the pelvis body at (1, 2, 3): measured, the reference.
         track(&mut c, STEP, "world", [1.0, 2.0, 3.0], ID, now);
-        assert_eq!(c.tracking.counts.measured, 1);
-        let learned = c.learner.as_ref().unwrap().samples();
+        assert_eq!(c.state.tracking.counts.measured, 1);
+        let learned = c.state.learner.as_ref().unwrap().samples();
         // The samples the poses complete, and whether the pelvis went on /tf.
         let refused = |c: &mut Core, stamp: i64, at: [[f64; 3]; 3]| -> (usize, bool) {
             let (mut out, mut pelvis_tf) = (0, false);
@@ -983,7 +966,7 @@ mod tests {
         };
         // Every body 1e300 m out: three poses refused before pairing, the pelvis not taken.
         assert_eq!(refused(&mut c, 2, [[1e300, 0.0, 1e300]; 3]), (0, false));
-        assert_eq!(c.tracking.counts.outside_workspace, 3);
+        assert_eq!(c.state.tracking.counts.outside_workspace, 3);
         // The pelvis taken last is still the one at (1, 2, 3): a target is placed there.
         let t = c.on_angles(&angles(0.0), now).unwrap();
         let p = t.pose.position;
@@ -995,37 +978,39 @@ mod tests {
         // A tibia 1e15 m off: that pose refused; pelvis and femur find no partner.
         let mut far = leg(0.0, 0.0);
         far[2][2] -= 1e15;
-        let before = c.tracking.counts.clone();
+        let before = c.state.tracking.counts.clone();
         assert_eq!(refused(&mut c, 3, far).0, 0);
-        assert_eq!(c.tracking.counts.outside_workspace, 4);
-        assert_eq!(c.tracking.counts.measured, before.measured);
+        assert_eq!(c.state.tracking.counts.outside_workspace, 4);
+        assert_eq!(c.state.tracking.counts.measured, before.measured);
         // The femur body 30 mm up its shaft: femur length 453 − 30 mm, tibia 453 + 30 mm
         // from the condyle centre; the femur rule names it first. Then the tibia body 30 mm
         // down the shank, the femur where it belongs: the tibia 402 mm long. (The pelvis
         // pose is plausible by itself and goes on /tf; the sample is what is refused.)
         assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
-        assert_eq!(c.tracking.counts.femur_length_mismatch, 1);
+        assert_eq!(c.state.tracking.counts.femur_length_mismatch, 1);
         assert!(
-            c.tracking
+            c.state
+                .tracking
                 .counts
                 .last_fault
                 .starts_with("femur length 423.0 mm"),
             "{}",
-            c.tracking.counts.last_fault
+            c.state.tracking.counts.last_fault
         );
         assert_eq!(refused(&mut c, 5, leg(0.0, -0.030)).0, 0);
-        assert_eq!(c.tracking.counts.tibia_length_mismatch, 1);
+        assert_eq!(c.state.tracking.counts.tibia_length_mismatch, 1);
         assert!(
-            c.tracking
+            c.state
+                .tracking
                 .counts
                 .last_fault
                 .starts_with("tibia length 402.0 mm"),
             "{}",
-            c.tracking.counts.last_fault
+            c.state.tracking.counts.last_fault
         );
-        assert_eq!(c.tracking.counts.measured, 1);
-        assert_eq!(c.tracking.counts.rejected, 0);
-        assert_eq!(c.learner.as_ref().unwrap().samples(), learned);
+        assert_eq!(c.state.tracking.counts.measured, 1);
+        assert_eq!(c.state.tracking.counts.rejected, 0);
+        assert_eq!(c.state.learner.as_ref().unwrap().samples(), learned);
         let d = c.diagnostics(now);
         assert_eq!(d.status[1].level, diagnostics::WARN);
         assert_eq!(value(&d, 1, "outside_workspace"), "4");
@@ -1049,7 +1034,7 @@ mod tests {
         }
         assert_eq!(out.len(), 1);
         assert!(out[0].2.is_some());
-        assert_eq!(c.learner.as_ref().unwrap().samples(), learned + 1);
+        assert_eq!(c.state.learner.as_ref().unwrap().samples(), learned + 1);
     }
 
     #[test]
@@ -1175,7 +1160,7 @@ mod tests {
         // A node-only limit changes; the learned model stays what it was.
         let mut changed = l;
         changed.node.limits.max_foot_step = 0.03;
-        on.reconfigure(changed).unwrap();
+        on.apply(accepted(changed));
         let norms = feed(&mut [&mut on, &mut off], rest, now);
         assert!(max(&norms[0]) < 1.5e-3, "{}", max(&norms[0]));
         let after = on.learn_tick().unwrap();

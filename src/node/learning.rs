@@ -26,7 +26,6 @@
 //! samples it was fitted to do not follow one curve of flexion.
 
 use crate::calibrate::{knot_grid, CalibrationError, HipCentre, KneeCurves, KneeEstimate};
-use crate::config::LegConfig;
 use std::collections::VecDeque;
 
 use crate::measure::uncertainty::UncertaintyInputs;
@@ -121,12 +120,31 @@ pub struct Learner {
     at_tick: (u64, u64),
 }
 
+/// A copy keeps the replay buffer's capacity, so learning never allocates after start.
+impl Clone for Learner {
+    fn clone(&self) -> Self {
+        let mut recent = VecDeque::with_capacity(REPLAY.max(self.recent.len()));
+        recent.extend(self.recent.iter().cloned());
+        Self {
+            hip: self.hip.clone(),
+            knee: self.knee.clone(),
+            hip_in_use: self.hip_in_use,
+            measurer: self.measurer.clone(),
+            recent,
+            noise: self.noise,
+            offered: self.offered,
+            at_tick: self.at_tick,
+        }
+    }
+}
+
 impl Learner {
-    /// Knots over the configured knee flexion range; the configured curves as the prior.
-    pub fn new(config: &LegConfig) -> Result<Self, String> {
-        let k = config.limits.get(Joint::KneeFlexion);
+    /// Knots over `measurer`'s knee flexion range; its curves as the prior, learned under
+    /// its hip centre.
+    pub fn new(measurer: &Measurer, uncertainty: &UncertaintyInputs) -> Result<Self, String> {
+        let k = measurer.limits().get(Joint::KneeFlexion);
         let knots = knot_grid(k.lower, k.upper);
-        let prior_curves = config.knee_coupling().map_err(|e| e.to_string())?;
+        let prior_curves = measurer.coupling();
         let prior: [Vec<f64>; 3] =
             std::array::from_fn(|c| knots.iter().map(|x| prior_curves.eval(*x)[c]).collect());
         let bounds = translation_bounds()?;
@@ -136,10 +154,10 @@ impl Learner {
         Ok(Self {
             hip: HipCentre::new(),
             knee,
-            hip_in_use: config.calibration.hip_center,
-            measurer: config.measurer().map_err(|e| e.to_string())?,
+            hip_in_use: measurer.calibration().hip_center,
+            measurer: measurer.clone(),
             recent: VecDeque::with_capacity(REPLAY),
-            noise: translation_noise(&config.uncertainty),
+            noise: translation_noise(uncertainty),
             offered: 0,
             at_tick: (0, 0),
         })
@@ -346,7 +364,7 @@ mod tests {
     ) -> (Learner, KneeEstimate) {
         let config = session.config();
         let measurer = config.measurer().unwrap();
-        let mut l = Learner::new(config).unwrap();
+        let mut l = Learner::new(&measurer, &config.uncertainty).unwrap();
         for (i, s) in session.samples().enumerate() {
             if i % 120 == 0 {
                 l.tick();

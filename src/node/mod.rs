@@ -15,6 +15,7 @@ pub mod dds_watch;
 pub mod diagnostics;
 pub mod learning;
 pub mod messages;
+pub mod model;
 pub mod motion_window;
 pub mod param_gate;
 pub mod ros;

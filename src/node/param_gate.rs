@@ -12,6 +12,7 @@ use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::ListParametersResult;
 use ros2_client::ParameterValue;
 
+use super::model::NodeModel;
 use crate::params::{self, judge_request, lookup, Params, Settings, Value};
 
 /// ParameterType codes (rcl_interfaces/msg/ParameterType).
@@ -99,10 +100,15 @@ fn result(r: Result<(), String>) -> raw::SetParametersResult {
     }
 }
 
-/// What an accepted request changed: the new settings and the values to announce.
+/// An accepted request: the new settings, the model built from them (the one build of
+/// this set), and the values to announce.
 #[derive(Debug)]
-pub struct Applied {
+pub struct Accepted {
+    /// The settings after the request.
     pub settings: Settings,
+    /// What the settings run with, built once.
+    pub model: NodeModel,
+    /// The requested values that changed, to log and announce on /parameter_events.
     pub changed: Vec<(String, Value)>,
 }
 
@@ -220,7 +226,7 @@ impl ParamGate {
             .collect()
     }
 
-    fn judge(&mut self, request: Vec<raw::Parameter>) -> Result<Option<Applied>, String> {
+    fn judge(&mut self, request: Vec<raw::Parameter>) -> Result<Option<Accepted>, String> {
         let mut typed = Vec::with_capacity(request.len());
         for p in request {
             let value = from_ros(ParameterValue::from(p.value)).map_err(|why| {
@@ -230,16 +236,20 @@ impl ParamGate {
             typed.push((p.name, value));
         }
         let (next, settings) = judge_request(&self.current, &typed).map_err(|e| e.to_string())?;
-        super::core::check(&settings).map_err(|e| e.to_string())?;
         if next == self.current {
             return Ok(None);
         }
+        let model = NodeModel::new(&settings).map_err(|e| e.to_string())?;
         let changed = typed
             .into_iter()
             .filter(|(n, v)| self.current.get(n) != Some(v))
             .collect();
         self.current = next;
-        Ok(Some(Applied { settings, changed }))
+        Ok(Some(Accepted {
+            settings,
+            model,
+            changed,
+        }))
     }
 
     /// `SetParameters`: each parameter its own request, in order. A name given twice
@@ -247,7 +257,7 @@ impl ParamGate {
     pub fn set(
         &mut self,
         request: Vec<raw::Parameter>,
-    ) -> (Vec<raw::SetParametersResult>, Option<Applied>) {
+    ) -> (Vec<raw::SetParametersResult>, Option<Accepted>) {
         if let Some(dup) = request
             .iter()
             .enumerate()
@@ -260,17 +270,14 @@ impl ParamGate {
             );
         }
         let mut results = Vec::with_capacity(request.len());
-        let mut last: Option<Applied> = None;
+        let mut last: Option<Accepted> = None;
         for p in request {
             match self.judge(vec![p]) {
                 Ok(applied) => {
                     if let Some(a) = applied {
                         let mut changed = last.map(|l| l.changed).unwrap_or_default();
                         changed.extend(a.changed);
-                        last = Some(Applied {
-                            settings: a.settings,
-                            changed,
-                        });
+                        last = Some(Accepted { changed, ..a });
                     }
                     results.push(result(Ok(())));
                 }
@@ -284,7 +291,7 @@ impl ParamGate {
     pub fn set_atomically(
         &mut self,
         request: Vec<raw::Parameter>,
-    ) -> (raw::SetParametersResult, Option<Applied>) {
+    ) -> (raw::SetParametersResult, Option<Accepted>) {
         match self.judge(request) {
             Ok(applied) => (result(Ok(())), applied),
             Err(why) => (result(Err(why)), None),
@@ -310,6 +317,43 @@ mod tests {
 
     fn d(v: f64) -> ParameterValue {
         ParameterValue::Double(v)
+    }
+
+    /// (node models, legs) built on this thread so far.
+    fn builds() -> (usize, usize) {
+        (
+            crate::node::model::BUILDS.with(|b| b.get()),
+            crate::model::leg::BUILDS.with(|b| b.get()),
+        )
+    }
+
+    #[test]
+    fn an_accepted_set_is_judged_and_built_once() {
+        use crate::node::core::Core;
+        let mut g = gate();
+        let mut core = Core::new(Settings::defaults(), "leg_dh").unwrap();
+        for (name, value) in [("patient.femur_length", 0.46), ("max_foot_step", 0.011)] {
+            let before = builds();
+            let (r, a) = g.set_atomically(vec![p(name, d(value))]);
+            assert!(r.successful, "{r:?}");
+            core.apply(a.unwrap());
+            // What the node then publishes from the model.
+            assert!(core.urdf().contains("<robot"));
+            assert!(core.static_tf().is_some());
+            let after = builds();
+            assert_eq!(
+                (after.0 - before.0, after.1 - before.1),
+                (1, 1),
+                "{name}: one node model and one leg per accepted set"
+            );
+        }
+        // A refused set builds nothing; one that changes nothing is not rebuilt.
+        let before = builds();
+        let (r, _) = g.set_atomically(vec![p("patient.femur_length", d(-1.0))]);
+        assert!(!r.successful);
+        let (r, a) = g.set_atomically(vec![p("max_foot_step", d(0.011))]);
+        assert!(r.successful && a.is_none());
+        assert_eq!(builds(), before);
     }
 
     #[test]

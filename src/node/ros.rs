@@ -24,7 +24,7 @@ use super::messages::{
     DiagnosticArray, JointState, KneeCalibration, LegJointAngles, ModelError, PoseStamped,
     RosMessage, StringMsg, TFMessage, Time, TriggerRequest, TriggerResponse,
 };
-use super::param_gate::{to_raw, Applied, ParamGate};
+use super::param_gate::{to_raw, Accepted, ParamGate};
 use super::throttle::Throttle;
 use crate::measure::Body;
 use crate::params::{self, NodeId, ParamError, Params, Settings};
@@ -47,13 +47,13 @@ pub enum NodeError {
     #[error("topics collide: {0}")]
     Collision(String),
     #[error(transparent)]
-    ParamsFile(#[from] crate::config::ConfigError),
+    ParamsFile(#[from] crate::params::ConfigError),
     #[error("ROS_DOMAIN_ID '{0}' is not a domain id (0..=232)")]
     DomainId(String),
     #[error("ROS 2: {0}")]
     Ros(String),
     #[error(transparent)]
-    Core(#[from] super::core::CoreError),
+    Build(#[from] super::model::BuildError),
     #[error("{0}")]
     DdsLost(String),
     #[error("another node named {name} is running (DDS participant {participant}): two nodes of one name would each turn a command into a target and each apply a parameter set; stop it or give this one another name or namespace (-r __node:=NAME, -r __ns:=/NS)")]
@@ -200,7 +200,7 @@ pub fn run(args: &[String]) -> Result<(), NodeError> {
     let mut texts = Vec::new();
     for path in &ros_args.params_files {
         // Size- and depth-bounded like every other params file the program reads.
-        texts.push(crate::config::read_params_file(path)?);
+        texts.push(crate::params::read_params_file(path)?);
     }
     let (params, settings) = params::load(&texts, &ros_args.params, &id)?;
     let names = Names::new(&ros_args, &id, &settings)?;
@@ -726,7 +726,7 @@ async fn run_async(
     let tibia_sub = node
         .create_subscription::<PoseStamped>(&tibia_topic, Some(tracking_qos.clone()))
         .map_err(ros("subscription"))?;
-    out.description(core.urdf()?);
+    out.description(core.urdf().to_owned());
     out.static_tf(core.static_tf());
     out.diagnostics(core.diagnostics(Instant::now()));
     tracing::info!(
@@ -790,15 +790,19 @@ async fn run_async(
             |node: &mut Node, out: &mut Outputs, core: &mut Core, target: PoseStamped| {
                 let r = out.foot_target.send(node, target);
                 core.target_sent(r.is_ok());
-                let mut changed =
-                    logged(Some(&*node), &mut core.commands.targets, "foot_target", r);
+                let mut changed = logged(
+                    Some(&*node),
+                    &mut core.state.commands.targets,
+                    "foot_target",
+                    r,
+                );
                 let after = Duration::from_secs_f64(core.settings().node.target_writer_reset_after);
-                if core.commands.targets.reset_due(Instant::now(), after) {
+                if core.state.commands.targets.reset_due(Instant::now(), after) {
                     replace_target_writer(
                         node,
                         out,
                         (&target_topic, &target_qos),
-                        core.commands.targets.resets,
+                        core.state.commands.targets.resets,
                         after,
                     );
                     changed = true;
@@ -813,19 +817,24 @@ async fn run_async(
                 let outputs = core.on_pose(body, &msg, Instant::now());
                 if let Some(tf) = outputs.pelvis_tf {
                     let r = send(&out.tf, tf);
-                    changed |= logged(Some(node), &mut core.outputs.tf, "tf", r);
+                    changed |= logged(Some(node), &mut core.state.outputs.tf, "tf", r);
                 }
                 for (error, joints, tf) in outputs.samples {
                     if let Some(tf) = tf {
                         let r = send(&out.tf, tf);
-                        changed |= logged(Some(node), &mut core.outputs.tf, "tf", r);
+                        changed |= logged(Some(node), &mut core.state.outputs.tf, "tf", r);
                     }
                     let r = send(&out.model_error, error);
-                    changed |= logged(Some(node), &mut core.outputs.model_error, "model_error", r);
+                    changed |= logged(
+                        Some(node),
+                        &mut core.state.outputs.model_error,
+                        "model_error",
+                        r,
+                    );
                     let r = send(&out.joint_states, joints);
                     changed |= logged(
                         Some(node),
-                        &mut core.outputs.joint_states,
+                        &mut core.state.outputs.joint_states,
                         "joint_states",
                         r,
                     );
@@ -857,7 +866,7 @@ async fn run_async(
         };
         // An accepted parameter request: announced on /parameter_events, applied to the
         // core, and the outputs that depend on the model refreshed.
-        let apply = |node: &Node, core: &mut Core, out: &Outputs, applied: Applied| {
+        let apply = |node: &Node, core: &mut Core, out: &Outputs, applied: Accepted| {
             for (name, value) in &applied.changed {
                 tracing::info!("parameter {name} set to {value}");
             }
@@ -875,14 +884,9 @@ async fn run_async(
             if let Err(e) = parameter_events.publish(event) {
                 tracing::warn!("parameter event not published: {e:?}");
             }
-            match core.reconfigure(applied.settings).and_then(|_| core.urdf()) {
-                Ok(urdf) => {
-                    out.description(urdf);
-                    out.static_tf(core.static_tf());
-                }
-                // Cannot happen: the gate accepts only settings `core::check` takes.
-                Err(e) => tracing::error!("parameter change not applied: {e}"),
-            }
+            core.apply(applied);
+            out.description(core.urdf().to_owned());
+            out.static_tf(core.static_tf());
         };
 
         let mut dds_timer = tokio::time::interval(dds_watch::PERIOD);
@@ -1030,7 +1034,7 @@ async fn run_async(
         }
     }
 
-    tracing::info!("at shutdown: {}", core.commands);
+    tracing::info!("at shutdown: {}", core.state.commands);
     // Stop the spinner first (it serves discovery), then the endpoints.
     node.stop_spinner();
     match tokio::time::timeout(Duration::from_secs(2), spin).await {

@@ -441,7 +441,7 @@ impl TrackingState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::LegConfig;
+    use crate::params::LegConfig;
 
     fn state() -> TrackingState {
         TrackingState::new(0.002, LegConfig::builtin().tracking.plausibility(), 0.05)

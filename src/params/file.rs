@@ -7,10 +7,13 @@
 //! `NAME` only for a node in the root namespace; reading it in any namespace lets one
 //! file serve `leg_dh` wherever it is launched, and a second leg gets its own `NAME`.
 
+use std::path::Path;
+
 use serde_yaml_ng::{Mapping, Value as Yaml};
 
+use super::map::defaults;
 use super::schema::lookup;
-use super::settings::{defaults, ParamError, Params, Settings};
+use super::settings::{ParamError, Params, Settings};
 use super::value::{Type, Value};
 
 /// The node's name and namespace, as remapped on the command line.
@@ -398,6 +401,62 @@ pub fn load(
     }
     let settings = Settings::from_params(&map)?;
     Ok((map, settings))
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error(
+        "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
+         is every parameter, about 10 KB) is far smaller, so this is not one"
+    )]
+    TooLarge { path: String, limit: usize },
+    #[error("config file {path} is not UTF-8 text (invalid byte at offset {offset})")]
+    NotUtf8 { path: String, offset: usize },
+    #[error(transparent)]
+    Param(#[from] ParamError),
+}
+
+/// A parameter file's text, read no further than [`MAX_FILE_BYTES`] (so a
+/// device, pipe or huge file given by mistake is refused rather than read whole).
+pub fn read_params_file(path: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let io = |source| ConfigError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_FILE_BYTES as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() > MAX_FILE_BYTES {
+        return Err(ConfigError::TooLarge {
+            path: path.display().to_string(),
+            limit: MAX_FILE_BYTES,
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| ConfigError::NotUtf8 {
+        path: path.display().to_string(),
+        offset: e.utf8_error().valid_up_to(),
+    })
+}
+
+impl ConfigError {
+    /// The offending parameter, when the error is about one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::Param(e) => e.key(),
+            ConfigError::Io { .. } | ConfigError::TooLarge { .. } | ConfigError::NotUtf8 { .. } => {
+                None
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -5,14 +5,19 @@
 
 mod dump;
 mod file;
+mod map;
+mod patient;
 pub mod schema;
 mod settings;
 mod value;
 
 pub use dump::{constraint, markdown_table, params_file, DEFAULTS_HEADER};
-pub use file::{file_entries, load, typed, NodeId, MAX_FILE_BYTES, MAX_FILE_DEPTH, NODE_NAME};
-pub use schema::{lookup, schema, Kind, Layer, Spec, Text};
-pub use settings::{
-    defaults, judge_request, MotionLimits, NodeParams, ParamError, Params, Settings, Topics,
+pub use file::{
+    file_entries, load, read_params_file, typed, ConfigError, NodeId, MAX_FILE_BYTES,
+    MAX_FILE_DEPTH, NODE_NAME,
 };
+pub use map::{defaults, judge_request};
+pub use patient::{procedure_named, CouplingKnots, LegConfig, TrackingConfig};
+pub use schema::{lookup, schema, Kind, Layer, Spec, Text};
+pub use settings::{MotionLimits, NodeParams, ParamError, Params, Settings, Topics};
 pub use value::{Type, Value};

@@ -9,11 +9,11 @@ pub mod summary;
 use std::collections::BTreeMap;
 
 use crate::bag::TimedPose;
-use crate::config::LegConfig;
 use crate::measure::{
     Body, Measurement, Measurer, Outcome, RigidPose, Sampler, SkipReason, TrackedPose,
     OUTSIDE_WORKSPACE,
 };
+use crate::params::LegConfig;
 
 /// One paired, measured sample.
 #[derive(Debug, Clone, Copy)]

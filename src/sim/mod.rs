@@ -32,10 +32,10 @@ use std::str::FromStr;
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bag::{BagError, BagWriter, Header, JointState, PointStamped, PoseStamped};
-use crate::config::LegConfig;
 use crate::measure::Calibration;
 use crate::model::JOINT_NAMES;
 use crate::msgs::Point;
+use crate::params::LegConfig;
 use geometry::{leg_pose, LegPose};
 use motion::{FlexionCurve, Knee, Motion};
 use random::Random;

@@ -289,7 +289,7 @@ mod tests {
 
     #[test]
     fn every_joint_stays_inside_the_default_limits() {
-        let limits = crate::config::LegConfig::builtin().limits;
+        let limits = crate::params::LegConfig::builtin().limits;
         for seed in 0..8 {
             let m = Motion::new(&mut Random::new(seed, 0), &Knee::default());
             for i in 0..20_000 {

@@ -1,79 +1,23 @@
-//! The patient configuration the model, the measurement and the CLI run with, read from
-//! a ROS 2 parameter file (`leg_dh: ros__parameters: {...}`, the same file the node
-//! loads) through the one parameter schema of [`crate::params`]. A file may give only
-//! some keys; the rest keep their defaults. Every error names the parameter (dotted, as
-//! `ros2 param` shows it) and the reason, and a refused file changes nothing.
+//! The patient the model, the measurement and the CLI run with: the leg, its limits and
+//! procedures, the CT calibration, the knee curves and where tracking arrives. It is the
+//! model half of [`Settings`], read through the one schema like every other parameter, so
+//! a file may give only some keys and the rest keep their defaults. Every error names the
+//! parameter (dotted, as `ros2 param` shows it) and the reason.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+use super::dump::params_file;
+use super::file::{load, read_params_file, ConfigError, NodeId, NODE_NAME};
+use super::settings::{ParamError, Settings};
 use crate::bag::TrackingTopics;
 use crate::measure::uncertainty::UncertaintyInputs;
 use crate::measure::{Calibration, Measurer, MeasurerError, Plausibility};
 use crate::model::{
     Joint, JointLimits, KneeCoupling, Leg, LegError, Limit, Procedure, Side, JOINT_COUNT,
 };
-use crate::params::{self, NodeId, ParamError, Settings};
-
-pub use crate::params::NODE_NAME;
-
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("cannot read config file {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error(
-        "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
-         is every parameter, about 10 KB) is far smaller, so this is not one"
-    )]
-    TooLarge { path: String, limit: usize },
-    #[error("config file {path} is not UTF-8 text (invalid byte at offset {offset})")]
-    NotUtf8 { path: String, offset: usize },
-    #[error(transparent)]
-    Param(#[from] ParamError),
-}
-
-/// A parameter file's text, read no further than [`params::MAX_FILE_BYTES`] (so a
-/// device, pipe or huge file given by mistake is refused rather than read whole).
-pub fn read_params_file(path: &Path) -> Result<String, ConfigError> {
-    use std::io::Read;
-    let io = |source| ConfigError::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .map_err(io)?
-        .take(params::MAX_FILE_BYTES as u64 + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.len() > params::MAX_FILE_BYTES {
-        return Err(ConfigError::TooLarge {
-            path: path.display().to_string(),
-            limit: params::MAX_FILE_BYTES,
-        });
-    }
-    String::from_utf8(bytes).map_err(|e| ConfigError::NotUtf8 {
-        path: path.display().to_string(),
-        offset: e.utf8_error().valid_up_to(),
-    })
-}
-
-impl ConfigError {
-    /// The offending parameter, when the error is about one.
-    pub fn key(&self) -> Option<&str> {
-        match self {
-            ConfigError::Param(e) => e.key(),
-            ConfigError::Io { .. } | ConfigError::TooLarge { .. } | ConfigError::NotUtf8 { .. } => {
-                None
-            }
-        }
-    }
-}
 
 /// The validated configuration. Construct it through [`LegConfig::builtin`],
 /// [`LegConfig::from_yaml_str`], [`LegConfig::from_file`] or [`Settings`].
@@ -148,6 +92,21 @@ fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ParamError {
     ParamError::invalid(key, reason)
 }
 
+/// The procedure `name` of `procedures`; "" selects `default`.
+pub fn procedure_named<'a>(
+    procedures: &'a BTreeMap<String, Procedure>,
+    default: &str,
+    name: &str,
+) -> Result<&'a Procedure, String> {
+    let name = if name.is_empty() { default } else { name };
+    procedures.get(name).ok_or_else(|| {
+        format!(
+            "unknown procedure '{name}' (configured: {})",
+            procedures.keys().cloned().collect::<Vec<_>>().join(", ")
+        )
+    })
+}
+
 impl LegConfig {
     /// The default patient (right leg, L4 = 0.453 m, L10 = 0.372 m), from the schema.
     pub fn builtin() -> Self {
@@ -203,9 +162,7 @@ impl LegConfig {
 
     /// A parameter file (the `leg_dh` section) over the defaults.
     pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
-        Ok(params::load(&[text.to_owned()], &[], &NodeId::default())?
-            .1
-            .config)
+        Ok(load(&[text.to_owned()], &[], &NodeId::default())?.1.config)
     }
 
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
@@ -217,7 +174,7 @@ impl LegConfig {
     pub fn to_params_yaml(&self) -> String {
         let mut s = Settings::defaults();
         s.config = self.clone();
-        params::params_file(
+        params_file(
             &s.to_params(),
             NODE_NAME,
             "leg_dh parameters (ROS 2 parameter file); SI units, REP 103.",
@@ -253,23 +210,8 @@ impl LegConfig {
 
     /// A procedure by name; `None` or "" selects the configured default.
     pub fn procedure(&self, name: Option<&str>) -> Result<&Procedure, ParamError> {
-        let name = match name {
-            Some(n) if !n.is_empty() => n,
-            _ => self.procedure.as_str(),
-        };
-        self.procedures.get(name).ok_or_else(|| {
-            invalid(
-                "procedure",
-                format!(
-                    "unknown procedure '{name}' (configured: {})",
-                    self.procedures
-                        .keys()
-                        .cloned()
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-        })
+        procedure_named(&self.procedures, &self.procedure, name.unwrap_or_default())
+            .map_err(|why| invalid("procedure", why))
     }
 
     /// What the schema cannot check one value at a time.
@@ -335,10 +277,9 @@ impl LegConfig {
                 "must be strictly increasing",
             ));
         }
-        // The model must be buildable, not just well-formed (the URDF and measurer use it).
-        self.measurer()
-            .map_err(|e| invalid("patient", e.to_string()))?;
-        crate::urdf::to_string(self).map_err(|e| invalid("patient", e.to_string()))?;
+        // What is checked here is all a model build can refuse (lengths and knots by the
+        // schema, the rest above): the node's model is then built once, and the fuzz
+        // target `config_yaml` builds every accepted configuration.
         Ok(())
     }
 }
