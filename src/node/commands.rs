@@ -238,67 +238,16 @@ impl CommandGate {
         };
         let target = place.frame_from_w * model.leg.foot_pose(&model.leg.to_dh(&run));
         let l = &model.limits;
-        let first = |from: &'static str, base: IsometryMatrix3<f64>| {
-            let (distance, angle) = (
-                (target.translation.vector - base.translation.vector).norm(),
-                angle_between(&base.rotation, &target.rotation),
-            );
-            if distance.is_nan() || distance > l.max_foot_step {
-                Err(Rejection::Step {
-                    distance,
-                    limit: l.max_foot_step,
-                    from,
-                })
-            } else if angle.is_nan() || angle > l.max_foot_rotation_step {
-                Err(Rejection::Rotation {
-                    angle,
-                    limit: l.max_foot_rotation_step,
-                    from,
-                })
-            } else {
-                Ok(())
-            }
-        };
         if self.window.held().is_some() {
             let from = "the last published target";
             self.window
                 .check(&target, now, l, l.window())
-                .map_err(|b| match b {
-                    Breach::Step { distance } => Rejection::Step {
-                        distance,
-                        limit: l.max_foot_step,
-                        from,
-                    },
-                    Breach::Rotation { angle } => Rejection::Rotation {
-                        angle,
-                        limit: l.max_foot_rotation_step,
-                        from,
-                    },
-                    Breach::Speed {
-                        distance,
-                        seconds,
-                        allowed,
-                    } => Rejection::Speed {
-                        distance,
-                        seconds,
-                        allowed,
-                    },
-                    Breach::AngularSpeed {
-                        angle,
-                        seconds,
-                        allowed,
-                    } => Rejection::AngularSpeed {
-                        angle,
-                        seconds,
-                        allowed,
-                    },
-                    Breach::Full => Rejection::WindowFull,
-                })?;
+                .map_err(|b| Rejection::from_breach(b, l, from))?;
         } else if let Some(m) = place.measured_foot {
-            first("the measured foot", m)?;
+            first_step(&target, "the measured foot", m, l)?;
         } else {
             let straight = place.frame_from_w * model.leg.foot_pose(&model.leg.table().straight());
-            first("the straight leg", straight)?;
+            first_step(&target, "the straight leg", straight, l)?;
         }
         Ok(Accepted {
             angles: run,
@@ -313,6 +262,70 @@ impl CommandGate {
         self.last = accepted.commanded;
         let l = &model.limits;
         self.window.commit(accepted.target, at, l, l.window());
+    }
+}
+
+/// The step and rotation limits between the first target and `base`, where the foot is
+/// (`from` names it) before any target was published.
+fn first_step(
+    target: &IsometryMatrix3<f64>,
+    from: &'static str,
+    base: IsometryMatrix3<f64>,
+    l: &MotionLimits,
+) -> Result<(), Rejection> {
+    let distance = (target.translation.vector - base.translation.vector).norm();
+    let angle = angle_between(&base.rotation, &target.rotation);
+    if distance.is_nan() || distance > l.max_foot_step {
+        Err(Rejection::Step {
+            distance,
+            limit: l.max_foot_step,
+            from,
+        })
+    } else if angle.is_nan() || angle > l.max_foot_rotation_step {
+        Err(Rejection::Rotation {
+            angle,
+            limit: l.max_foot_rotation_step,
+            from,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+impl Rejection {
+    /// A breach of the window rule, against the held target `from` names.
+    fn from_breach(b: Breach, l: &MotionLimits, from: &'static str) -> Self {
+        match b {
+            Breach::Step { distance } => Rejection::Step {
+                distance,
+                limit: l.max_foot_step,
+                from,
+            },
+            Breach::Rotation { angle } => Rejection::Rotation {
+                angle,
+                limit: l.max_foot_rotation_step,
+                from,
+            },
+            Breach::Speed {
+                distance,
+                seconds,
+                allowed,
+            } => Rejection::Speed {
+                distance,
+                seconds,
+                allowed,
+            },
+            Breach::AngularSpeed {
+                angle,
+                seconds,
+                allowed,
+            } => Rejection::AngularSpeed {
+                angle,
+                seconds,
+                allowed,
+            },
+            Breach::Full => Rejection::WindowFull,
+        }
     }
 }
 

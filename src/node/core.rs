@@ -9,7 +9,7 @@ use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
 use super::command_clock::{CommandClock, Judged};
 use super::commands::{tracking_from_w, Accepted, CommandGate, Placement, Rejection};
-use super::diagnostics::{self, CommandStats, TrackingOutputs};
+use super::diagnostics::{self, CommandStats, SendChange, TrackingOutputs};
 use super::learning::Learner;
 use super::messages::{
     DiagnosticArray, Header, JointState, KneeCalibration, LegJointAngles, ModelError, Point, Pose,
@@ -31,6 +31,15 @@ pub struct PoseOutputs {
     /// Per sample the pose completed: model_error, joint_states and the measured chain's
     /// /tf (with `publish_tf`).
     pub samples: Vec<(ModelError, JointState, Option<TFMessage>)>,
+}
+
+/// What one foot target's send changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TargetOutcome {
+    /// The foot-target output's state: a run of unsent targets starts or ends.
+    pub change: SendChange,
+    /// `Some(resets so far)`: replace the writer now.
+    pub reset: Option<u64>,
 }
 
 /// The node's behaviour: the settings and the model built from them (swapped whole when
@@ -116,6 +125,11 @@ impl Core {
     /// The settings the node runs with.
     pub fn settings(&self) -> &Settings {
         &self.settings
+    }
+
+    /// The node's name, which names its diagnostic statuses.
+    pub fn name(&self) -> &str {
+        &self.name
     }
 
     /// The model the node runs with.
@@ -289,6 +303,21 @@ impl Core {
                 self.state.clock.accept(&judged, at);
             }
         }
+    }
+
+    /// What became of the last accepted command's target at `now`: the limits' reference
+    /// if it went out ([`target_sent`](Self::target_sent)), counted, and whether the writer
+    /// is to be replaced because its send window has stayed full for
+    /// `target_writer_reset_after` (see [`diagnostics::SendStats::reset_due`]).
+    pub fn target_outcome(&mut self, sent: bool, now: Instant) -> TargetOutcome {
+        self.target_sent(sent);
+        let targets = &mut self.state.commands.targets;
+        let change = targets.record(sent, now);
+        let after =
+            std::time::Duration::try_from_secs_f64(self.settings.node.target_writer_reset_after)
+                .unwrap_or_default();
+        let reset = targets.reset_due(now, after).then_some(targets.resets);
+        TargetOutcome { change, reset }
     }
 
     /// The URDF's fixed joints for /tf_static (`None` with `publish_tf` off).
@@ -815,6 +844,30 @@ mod tests {
     }
 
     #[test]
+    fn a_target_window_full_for_the_reset_time_replaces_the_writer_once() {
+        let t = Instant::now();
+        let mut s = settings(0.02);
+        s.node.target_writer_reset_after = 5.0;
+        let mut c = Core::new(s, "leg_dh").unwrap();
+        let send = |c: &mut Core, at: Instant, sent: bool| {
+            c.on_angles(&stamped(angles(0.0), at), at).unwrap();
+            c.target_outcome(sent, at)
+        };
+        let first = send(&mut c, t, false);
+        assert_eq!(
+            (first.change, first.reset),
+            (SendChange::StartedFailing, None)
+        );
+        assert_eq!(send(&mut c, sec(t, 4), false).reset, None);
+        assert_eq!(send(&mut c, sec(t, 5), false).reset, Some(1));
+        // The replacement gets its own 5 s.
+        assert_eq!(send(&mut c, sec(t, 9), false).reset, None);
+        let back = send(&mut c, sec(t, 10), true);
+        assert_eq!((back.change, back.reset), (SendChange::Recovered(4), None));
+        assert_eq!(c.state.commands.targets.not_sent, 4);
+    }
+
+    #[test]
     fn a_joint_state_merges_onto_the_last_target_sent() {
         let now = Instant::now();
         let mut c = core(0.02);
@@ -933,6 +986,18 @@ mod tests {
         v.map_or("", |v| v.value.as_str())
     }
 
+    const STEP: i64 = 10_000_000;
+
+    /// Pelvis, femur and tibia bodies of the straight leg with the pelvis at (1, 2, 3),
+    /// the femur and tibia bodies moved up by `dz_femur` and `dz_tibia`.
+    fn leg(dz_femur: f64, dz_tibia: f64) -> [[f64; 3]; 3] {
+        [
+            [1.0, 2.0, 3.0],
+            [1.0, 2.0, 3.0 + dz_femur],
+            [1.0, 2.0, 3.0 - 0.453 + dz_tibia],
+        ]
+    }
+
     #[test]
     fn implausible_tracking_puts_nothing_out_and_teaches_nothing() {
         let mut s = settings(0.02);
@@ -940,10 +1005,8 @@ mod tests {
         s.node.learn = true;
         let mut c = Core::new(s, "leg_dh").unwrap();
         let now = Instant::now();
-        // Stamps 10 ms apart, beyond the pairing tolerance: poses left without partners
-        // never pair with the next instant's.
-        const STEP: i64 = 10_000_000;
-        // The straight leg with the pelvis body at (1, 2, 3): measured, the reference.
+        // Stamps 10 ms apart (beyond the pairing tolerance: poses left without partners
+        // never pair with the next instant's). The straight leg with the pelvis body at (1, 2, 3): measured, the reference.
         track(&mut c, STEP, "world", [1.0, 2.0, 3.0], ID, now);
         assert_eq!(c.state.tracking.counts.measured, 1);
         let learned = c.state.learner.as_ref().unwrap().samples();
@@ -956,13 +1019,6 @@ mod tests {
                 out += o.samples.len();
             }
             (out, pelvis_tf)
-        };
-        let leg = |dz_femur: f64, dz_tibia: f64| {
-            [
-                [1.0, 2.0, 3.0],
-                [1.0, 2.0, 3.0 + dz_femur],
-                [1.0, 2.0, 3.0 - 0.453 + dz_tibia],
-            ]
         };
         // Every body 1e300 m out: three poses refused before pairing, the pelvis not taken.
         assert_eq!(refused(&mut c, 2, [[1e300, 0.0, 1e300]; 3]), (0, false));
@@ -988,26 +1044,12 @@ mod tests {
         // pose is plausible by itself and goes on /tf; the sample is what is refused.)
         assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
         assert_eq!(c.state.tracking.counts.femur_length_mismatch, 1);
-        assert!(
-            c.state
-                .tracking
-                .counts
-                .last_fault
-                .starts_with("femur length 423.0 mm"),
-            "{}",
-            c.state.tracking.counts.last_fault
-        );
+        let fault = &c.state.tracking.counts.last_fault;
+        assert!(fault.starts_with("femur length 423.0 mm"), "{fault}");
         assert_eq!(refused(&mut c, 5, leg(0.0, -0.030)).0, 0);
         assert_eq!(c.state.tracking.counts.tibia_length_mismatch, 1);
-        assert!(
-            c.state
-                .tracking
-                .counts
-                .last_fault
-                .starts_with("tibia length 402.0 mm"),
-            "{}",
-            c.state.tracking.counts.last_fault
-        );
+        let fault = &c.state.tracking.counts.last_fault;
+        assert!(fault.starts_with("tibia length 402.0 mm"), "{fault}");
         assert_eq!(c.state.tracking.counts.measured, 1);
         assert_eq!(c.state.tracking.counts.rejected, 0);
         assert_eq!(c.state.learner.as_ref().unwrap().samples(), learned);

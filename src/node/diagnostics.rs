@@ -57,6 +57,17 @@ impl SendStats {
         self.run == 1
     }
 
+    /// One send's outcome at `now`, counted: what it changes in what is reported.
+    pub fn record(&mut self, sent: bool, now: Instant) -> SendChange {
+        if sent {
+            self.sent().map_or(SendChange::None, SendChange::Recovered)
+        } else if self.not_sent(now) {
+            SendChange::StartedFailing
+        } else {
+            SendChange::None
+        }
+    }
+
     /// The current run has lasted `after` or longer at `now`: the writer is to be
     /// replaced. A reliable writer's window stays full as long as one matched subscriber
     /// acknowledges nothing, and a stream whose repairs the subscriber never accepts stays
@@ -71,6 +82,25 @@ impl SendStats {
             }
             _ => false,
         }
+    }
+}
+
+/// What one send changed in an output's state: a run of refused samples starts (logged,
+/// and on /rosout), or ends (logged with its length), or nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SendChange {
+    /// Nothing to report: sent as before, or one more in a run already reported.
+    None,
+    /// Sent again after this many were not.
+    Recovered(u64),
+    /// The first sample of a run that was not sent.
+    StartedFailing,
+}
+
+impl SendChange {
+    /// The output's state changed, so /diagnostics should say so now.
+    pub fn changed(self) -> bool {
+        self != SendChange::None
     }
 }
 
@@ -424,6 +454,19 @@ mod tests {
         assert_eq!(s.sent(), None);
         assert!(s.not_sent(Instant::now()));
         assert_eq!(s.not_sent, 4);
+    }
+
+    #[test]
+    fn a_run_changes_the_state_at_its_start_and_its_end_only() {
+        let mut s = SendStats::default();
+        let t = Instant::now();
+        assert_eq!(s.record(true, t), SendChange::None);
+        assert_eq!(s.record(false, t), SendChange::StartedFailing);
+        assert_eq!(s.record(false, t), SendChange::None);
+        assert_eq!(s.record(false, t), SendChange::None);
+        assert_eq!(s.record(true, t), SendChange::Recovered(3));
+        assert_eq!(s.record(true, t), SendChange::None);
+        assert_eq!(s.not_sent, 3);
     }
 
     #[test]

@@ -13,12 +13,15 @@ pub mod commands;
 pub mod core;
 pub mod dds_watch;
 pub mod diagnostics;
+pub mod endpoints;
+pub mod io;
 pub mod learning;
 pub mod messages;
 pub mod model;
 pub mod motion_window;
 pub mod param_gate;
 pub mod ros;
+pub mod target_writer;
 pub mod throttle;
 pub mod tracking;
 

@@ -12,6 +12,7 @@ use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::ListParametersResult;
 use ros2_client::ParameterValue;
 
+use super::messages::TriggerResponse;
 use super::model::NodeModel;
 use crate::params::{self, judge_request, lookup, Params, Settings, Value};
 
@@ -299,6 +300,63 @@ impl ParamGate {
     }
 }
 
+impl ParamGate {
+    /// `~/apply_calibration`: the learned estimate (`request`, or why there is none) as one
+    /// atomic request through the same judgement as any client's, so it shows on
+    /// /parameter_events and in a dump. The reply says what was applied, or why not.
+    pub fn apply_calibration(
+        &mut self,
+        request: Result<Vec<(String, Value)>, String>,
+    ) -> (TriggerResponse, Option<Accepted>) {
+        let request = match request {
+            Ok(r) => r,
+            Err(message) => {
+                return (
+                    TriggerResponse {
+                        success: false,
+                        message,
+                    },
+                    None,
+                )
+            }
+        };
+        let raw = request.iter().map(|(name, v)| to_raw(name, v)).collect();
+        let (result, accepted) = self.set_atomically(raw);
+        let message = if result.successful {
+            let names: Vec<&str> = request.iter().map(|(n, _)| n.as_str()).collect();
+            format!("applied: {}", names.join(", "))
+        } else {
+            result.reason
+        };
+        (
+            TriggerResponse {
+                success: result.successful,
+                message,
+            },
+            accepted,
+        )
+    }
+}
+
+/// The one /parameter_events message of an accepted request, as rcl sends it.
+pub fn parameter_event(
+    stamp: ros2_client::builtin_interfaces::Time,
+    node: String,
+    accepted: &Accepted,
+) -> raw::ParameterEvent {
+    raw::ParameterEvent {
+        stamp,
+        node,
+        new_parameters: Vec::new(),
+        changed_parameters: accepted
+            .changed
+            .iter()
+            .map(|(name, value)| to_raw(name, value))
+            .collect(),
+        deleted_parameters: Vec::new(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -354,6 +412,36 @@ mod tests {
         let (r, a) = g.set_atomically(vec![p("max_foot_step", d(0.011))]);
         assert!(r.successful && a.is_none());
         assert_eq!(builds(), before);
+    }
+
+    #[test]
+    fn apply_calibration_answers_what_it_applied_or_why_not() {
+        let mut g = gate();
+        let (r, a) = g.apply_calibration(Err("nothing learned".into()));
+        assert_eq!(
+            (r.success, r.message.as_str(), a.is_none()),
+            (false, "nothing learned", true)
+        );
+        let hip = Value::Doubles(vec![0.001, 0.002, 0.003]);
+        let (r, a) = g.apply_calibration(Ok(vec![(
+            "calibration.pelvis.hip_center".into(),
+            hip.clone(),
+        )]));
+        assert!(r.success, "{}", r.message);
+        assert_eq!(r.message, "applied: calibration.pelvis.hip_center");
+        assert_eq!(
+            a.unwrap().changed,
+            [("calibration.pelvis.hip_center".to_owned(), hip)]
+        );
+        // Out of range: refused with the gate's reason, nothing applied.
+        let far = Value::Doubles(vec![5.0, 0.0, 0.0]);
+        let (r, a) = g.apply_calibration(Ok(vec![("calibration.pelvis.hip_center".into(), far)]));
+        assert!(!r.success && a.is_none());
+        assert!(
+            r.message.starts_with("calibration.pelvis.hip_center:"),
+            "{}",
+            r.message
+        );
     }
 
     #[test]

@@ -327,15 +327,7 @@ impl TrackingState {
         let b = body as usize;
         let now = pose.tag;
         let stamp_ns = pose.stamp_ns;
-        // A tracker (or a bag player) that restarts after a pause starts its stamps
-        // again: pairing restarts with it instead of refusing every pose as out of order.
-        if !self.fresh(self.last_arrival[b], now)
-            && self.last_stamp[b].is_some_and(|s| stamp_ns <= s)
-        {
-            self.sampler.reset();
-            self.last_stamp = [None; 3];
-            self.newest_stamp = None;
-        }
+        self.restart_after_pause(b, stamp_ns, now);
         if let Some(why) = self.sampler.screen(body, &pose) {
             self.skipped.push(why);
             self.tally(now);
@@ -343,47 +335,10 @@ impl TrackingState {
         }
         let offset = stamp_ns.saturating_sub(self.arrival_ns(now));
         self.seen[b] = Some((offset, now));
-        let jump = MAX_STAMP_JUMP.as_nanos() as i64;
-        if let Some(reference) = self.reference(b, now) {
-            let off_by = offset.saturating_sub(reference);
-            if off_by.abs() > jump {
-                let (kind, what) = if off_by > 0 {
-                    self.counts.future_stamps += 1;
-                    ("future_stamps", "ahead of")
-                } else {
-                    self.counts.past_stamps += 1;
-                    ("past_stamps", "behind")
-                };
-                let secs = off_by.unsigned_abs() as f64 * 1e-9;
-                self.fault(
-                    kind,
-                    format!(
-                        "{}: stamp {secs:.3} s {what} the tracker's clock (more than {} ms)",
-                        body.name(),
-                        MAX_STAMP_JUMP.as_millis()
-                    ),
-                    now,
-                );
-                return false;
-            }
+        if self.off_the_trackers_clock(body, offset, now) {
+            return false;
         }
-        // Accepted against the others, but away from the body's own clock: the clock
-        // stepped (counted once for all the bodies that follow it), and this body's
-        // pairing restarts at this pose.
-        if let Some((own, _)) = self.good[b] {
-            if offset.saturating_sub(own).abs() > jump {
-                let same_step = self.last_step.is_some_and(|(o, at)| {
-                    offset.saturating_sub(o).abs() <= jump
-                        && now.saturating_duration_since(at) < FAULT_WARN_FOR
-                });
-                self.sampler.restart(body, &mut self.skipped);
-                if !same_step {
-                    self.skipped.push(SkipReason::ClockStep(body));
-                }
-                self.last_step = Some((offset, now));
-                self.last_stamp[b] = None;
-            }
-        }
+        self.follow_a_clock_step(body, offset, now);
         self.good[b] = Some((offset, now));
         let timeout = self.timeout;
         let fresh = |tags: &[Instant; 3]| {
@@ -413,6 +368,79 @@ impl TrackingState {
                 self.pelvis = p.ok().map(|p| (p, frame, now));
             }
         }
+        self.take_outcomes(now, out);
+        accepted
+    }
+
+    /// A tracker (or a bag player) that restarts after a pause starts its stamps again:
+    /// pairing restarts with it instead of refusing every pose as out of order.
+    fn restart_after_pause(&mut self, b: usize, stamp_ns: i64, now: Instant) {
+        if !self.fresh(self.last_arrival[b], now)
+            && self.last_stamp[b].is_some_and(|s| stamp_ns <= s)
+        {
+            self.sampler.reset();
+            self.last_stamp = [None; 3];
+            self.newest_stamp = None;
+        }
+    }
+
+    /// A stamp more than [`MAX_STAMP_JUMP`] away from the other bodies' clock: counted, a
+    /// fault, and the pose refused (`true`).
+    fn off_the_trackers_clock(&mut self, body: Body, offset: i64, now: Instant) -> bool {
+        let jump = MAX_STAMP_JUMP.as_nanos() as i64;
+        let Some(reference) = self.reference(body as usize, now) else {
+            return false;
+        };
+        let off_by = offset.saturating_sub(reference);
+        if off_by.abs() <= jump {
+            return false;
+        }
+        let (kind, what) = if off_by > 0 {
+            self.counts.future_stamps += 1;
+            ("future_stamps", "ahead of")
+        } else {
+            self.counts.past_stamps += 1;
+            ("past_stamps", "behind")
+        };
+        let secs = off_by.unsigned_abs() as f64 * 1e-9;
+        self.fault(
+            kind,
+            format!(
+                "{}: stamp {secs:.3} s {what} the tracker's clock (more than {} ms)",
+                body.name(),
+                MAX_STAMP_JUMP.as_millis()
+            ),
+            now,
+        );
+        true
+    }
+
+    /// Accepted against the others, but away from the body's own clock: the clock stepped
+    /// (counted once for all the bodies that follow it), and this body's pairing restarts
+    /// at this pose.
+    fn follow_a_clock_step(&mut self, body: Body, offset: i64, now: Instant) {
+        let b = body as usize;
+        let jump = MAX_STAMP_JUMP.as_nanos() as i64;
+        let Some((own, _)) = self.good[b] else {
+            return;
+        };
+        if offset.saturating_sub(own).abs() <= jump {
+            return;
+        }
+        let same_step = self.last_step.is_some_and(|(o, at)| {
+            offset.saturating_sub(o).abs() <= jump
+                && now.saturating_duration_since(at) < FAULT_WARN_FOR
+        });
+        self.sampler.restart(body, &mut self.skipped);
+        if !same_step {
+            self.skipped.push(SkipReason::ClockStep(body));
+        }
+        self.last_step = Some((offset, now));
+        self.last_stamp[b] = None;
+    }
+
+    /// The sampler's outcomes counted, and the measured samples to `out`.
+    fn take_outcomes(&mut self, now: Instant, out: &mut Vec<Sample>) {
         // Taken out and put back, so the buffer keeps its capacity.
         let mut outcomes = std::mem::take(&mut self.outcomes);
         for o in outcomes.drain(..) {
@@ -434,7 +462,6 @@ impl TrackingState {
             }
         }
         self.outcomes = outcomes;
-        accepted
     }
 }
 
