@@ -51,10 +51,13 @@ use crate::msgs::{from_cdr, RosMessage};
 /// One topic of a bag, as its summary (or its messages) describe it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TopicInfo {
+    /// The topic name, e.g. `/tracking/femur`.
     pub topic: String,
     /// The schema name, e.g. `geometry_msgs/msg/PoseStamped` (empty without a schema).
     pub type_name: String,
+    /// The schema's encoding, `ros2msg` or `ros2idl` for ROS 2 (empty without a schema).
     pub schema_encoding: String,
+    /// The channel's message encoding, `cdr` for ROS 2.
     pub message_encoding: String,
     /// Messages on the topic over all files, when every file has statistics.
     pub message_count: Option<u64>,
@@ -63,7 +66,9 @@ pub struct TopicInfo {
 /// A decoded message with the time the recorder logged it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stamped<M> {
+    /// The MCAP log time: when the recorder received the message, ns.
     pub log_time_ns: u64,
+    /// The decoded message.
     pub message: M,
 }
 
@@ -487,6 +492,31 @@ fn check_channel<M: RosMessage>(channel: &Channel<'_>) -> Result<(), BagError> {
 }
 
 /// All messages of one topic, sorted by log time.
+///
+/// ```
+/// use leg_dh::bag::{read_topic, BagWriter, Header, PoseStamped};
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let path = std::env::temp_dir().join(format!("leg_dh_doc_read_{}.mcap", std::process::id()));
+/// let mut bag = BagWriter::create(&path)?;
+/// let femur = bag.add_topic::<PoseStamped>("/tracking/femur")?;
+/// // Written out of log-time order: reading sorts them.
+/// for (t, x) in [(2_000_u64, 0.2), (1_000, 0.1)] {
+///     let header = Header::from_nanos(t as i64, "tracker");
+///     bag.write(femur, t, &PoseStamped::new(header, [x, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]))?;
+/// }
+/// bag.finish()?;
+///
+/// let poses = read_topic::<PoseStamped>(&path, "/tracking/femur");
+/// std::fs::remove_file(&path)?;
+/// let poses = poses?;
+/// assert_eq!(poses.len(), 2);
+/// assert_eq!(poses[0].log_time_ns, 1_000);
+/// assert_eq!(poses[0].message.position(), [0.1, 0.0, 0.0]);
+/// assert_eq!(poses[1].message.header.frame_id, "tracker");
+/// # Ok(())
+/// # }
+/// ```
 pub fn read_topic<M: RosMessage>(path: &Path, topic: &str) -> Result<Vec<Stamped<M>>, BagError> {
     let mut out = read_unique::<M>(path, &[topic])?;
     Ok(out.pop().unwrap_or_default())

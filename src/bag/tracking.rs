@@ -9,8 +9,11 @@ use crate::msgs::PoseStamped;
 /// The topics of the pelvis (RB1), femur (RB2) and tibia (RB3) rigid bodies.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TrackingTopics {
+    /// The pelvis body's (RB1) `PoseStamped` topic.
     pub pelvis: String,
+    /// The femur body's (RB2) `PoseStamped` topic.
     pub femur: String,
+    /// The tibia body's (RB3) `PoseStamped` topic.
     pub tibia: String,
 }
 
@@ -21,6 +24,7 @@ pub struct TimedPose {
     pub log_time_ns: u64,
     /// The message's header stamp (ns since the epoch): when the tracker measured it.
     pub stamp_ns: i64,
+    /// The header's frame: the tracker frame the pose is stated in.
     pub frame_id: String,
     /// Metres, in `frame_id`.
     pub position: [f64; 3],
@@ -31,8 +35,11 @@ pub struct TimedPose {
 /// Every pose of each body, sorted by log time.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TrackingStreams {
+    /// The pelvis body's (RB1) poses.
     pub pelvis: Vec<TimedPose>,
+    /// The femur body's (RB2) poses.
     pub femur: Vec<TimedPose>,
+    /// The tibia body's (RB3) poses.
     pub tibia: Vec<TimedPose>,
 }
 

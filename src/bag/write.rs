@@ -63,6 +63,8 @@ pub struct BagWriter {
 }
 
 impl BagWriter {
+    /// Starts a bag at `path` (an `.mcap` file), writing to `<path>.partial` until
+    /// [`finish`](Self::finish); an existing `.partial` is overwritten.
     pub fn create(path: &Path) -> Result<Self, BagError> {
         let mut partial = path.as_os_str().to_owned();
         partial.push(".partial");

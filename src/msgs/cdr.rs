@@ -16,15 +16,27 @@ pub const ENCAPSULATION_LEN: usize = 4;
 /// Bytes that are not the message their type says.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum CdrError {
+    /// The bytes are fewer than the header.
     #[error("shorter than the 4-byte CDR encapsulation header ({len} bytes)")]
-    NoHeader { len: usize },
+    NoHeader {
+        /// How many bytes there were.
+        len: usize,
+    },
+    /// The encapsulation identifier (the first two bytes, given here) is not plain CDR.
     #[error(
         "unsupported CDR encapsulation {0:02x} {1:02x} (plain CDR 00 00 / 00 01 expected; \
          XCDR2 and parameter-list CDR are not read)"
     )]
     Encapsulation(u8, u8),
+    /// The body does not decode as the type.
     #[error("{len} bytes of CDR do not decode: {reason}")]
-    Decode { len: usize, reason: String },
+    Decode {
+        /// The length of the whole serialised message, header included.
+        len: usize,
+        /// The decoder's error.
+        reason: String,
+    },
+    /// The message cannot be serialised (the encoder's error).
     #[error("cannot encode: {0}")]
     Encode(String),
 }
@@ -40,6 +52,7 @@ pub fn to_cdr_into<M: Serialize>(m: &M, buf: &mut Vec<u8>) -> Result<(), CdrErro
         .map_err(|e| CdrError::Encode(e.to_string()))
 }
 
+/// The little-endian serialised message, encapsulation header first.
 pub fn to_cdr<M: Serialize>(m: &M) -> Result<Vec<u8>, CdrError> {
     let mut buf = Vec::with_capacity(128);
     to_cdr_into(m, &mut buf)?;

@@ -8,7 +8,9 @@ use super::ros_message;
 /// `builtin_interfaces/msg/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Time {
+    /// Whole seconds since the epoch (floor for negative times).
     pub sec: i32,
+    /// Nanoseconds past `sec`, 0 ..= 999 999 999.
     pub nanosec: u32,
 }
 ros_message!(
@@ -28,10 +30,12 @@ impl Time {
         }
     }
 
+    /// Nanoseconds since the epoch.
     pub fn to_nanos(self) -> i64 {
         self.sec as i64 * 1_000_000_000 + self.nanosec as i64
     }
 
+    /// The zero stamp, which ROS reads as "no time" (e.g. tf's "latest available").
     pub fn is_zero(self) -> bool {
         self.sec == 0 && self.nanosec == 0
     }
@@ -49,8 +53,10 @@ impl Time {
 /// `std_msgs/msg/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
+    /// When the data hold (the measurement time, not the publish time).
     pub stamp: Time,
     #[serde(deserialize_with = "super::cdr::strict_string")]
+    /// The frame the data are stated in (empty where none applies).
     pub frame_id: String,
 }
 ros_message!(
@@ -77,8 +83,11 @@ impl Header {
 /// `geometry_msgs/msg/Point`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point {
+    /// m.
     pub x: f64,
+    /// m.
     pub y: f64,
+    /// m.
     pub z: f64,
 }
 ros_message!(
@@ -90,8 +99,11 @@ ros_message!(
 /// `geometry_msgs/msg/Vector3`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Vector3 {
+    /// x component (m, m/s or rad/s, as the field that holds it says).
     pub x: f64,
+    /// y component.
     pub y: f64,
+    /// z component.
     pub z: f64,
 }
 ros_message!(
@@ -103,9 +115,13 @@ ros_message!(
 /// `geometry_msgs/msg/Quaternion`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Quaternion {
+    /// Vector part, x.
     pub x: f64,
+    /// Vector part, y.
     pub y: f64,
+    /// Vector part, z.
     pub z: f64,
+    /// Scalar part (1 for the identity).
     pub w: f64,
 }
 ros_message!(
@@ -122,7 +138,9 @@ ros_message!(
 /// `geometry_msgs/msg/Pose`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pose {
+    /// m, the origin of the body in the parent frame.
     pub position: Point,
+    /// The body's rotation in the parent frame (unit quaternion).
     pub orientation: Quaternion,
 }
 ros_message!(
@@ -134,7 +152,9 @@ ros_message!(
 /// `geometry_msgs/msg/PoseStamped`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PoseStamped {
+    /// Stamp and frame of the pose.
     pub header: Header,
+    /// The pose in `header.frame_id`.
     pub pose: Pose,
 }
 ros_message!(
@@ -162,6 +182,7 @@ impl PoseStamped {
         }
     }
 
+    /// x, y, z in metres.
     pub fn position(&self) -> [f64; 3] {
         let p = &self.pose.position;
         [p.x, p.y, p.z]
@@ -177,7 +198,9 @@ impl PoseStamped {
 /// `geometry_msgs/msg/Transform`: the child frame's pose in the parent frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Transform {
+    /// m, the child origin in the parent frame.
     pub translation: Vector3,
+    /// The child frame's rotation in the parent frame (unit quaternion).
     pub rotation: Quaternion,
 }
 ros_message!(
@@ -189,8 +212,11 @@ ros_message!(
 /// `geometry_msgs/msg/TransformStamped`: `child_frame_id`'s pose in `header.frame_id`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct TransformStamped {
+    /// Stamp and parent frame.
     pub header: Header,
+    /// The frame whose pose this is.
     pub child_frame_id: String,
+    /// The child's pose in the parent frame.
     pub transform: Transform,
 }
 ros_message!(
@@ -206,6 +232,7 @@ ros_message!(
 /// `tf2_msgs/msg/TFMessage`, what `/tf` and `/tf_static` carry.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct TFMessage {
+    /// The transforms, each with its own stamp and frames.
     pub transforms: Vec<TransformStamped>,
 }
 ros_message!(
@@ -217,7 +244,9 @@ ros_message!(
 /// `geometry_msgs/msg/PointStamped`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PointStamped {
+    /// Stamp and frame of the point.
     pub header: Header,
+    /// m, in `header.frame_id`.
     pub point: Point,
 }
 ros_message!(
@@ -229,11 +258,16 @@ ros_message!(
 /// `sensor_msgs/msg/JointState`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct JointState {
+    /// Stamp of the joint values (frame unused).
     pub header: Header,
     #[serde(deserialize_with = "super::cdr::strict_strings")]
+    /// Joint names; the other arrays are indexed like it.
     pub name: Vec<String>,
+    /// rad for revolute joints, m for prismatic ones.
     pub position: Vec<f64>,
+    /// rad/s or m/s; empty when not known.
     pub velocity: Vec<f64>,
+    /// N·m or N; empty when not known.
     pub effort: Vec<f64>,
 }
 ros_message!(
@@ -251,6 +285,7 @@ ros_message!(
 /// `std_msgs/msg/String`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct StringMsg {
+    /// The text.
     pub data: String,
 }
 ros_message!(StringMsg, "std_msgs/msg/String", [("data", "string")]);
@@ -258,7 +293,9 @@ ros_message!(StringMsg, "std_msgs/msg/String", [("data", "string")]);
 /// `diagnostic_msgs/msg/KeyValue`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct KeyValue {
+    /// The value's name.
     pub key: String,
+    /// The value, as text.
     pub value: String,
 }
 ros_message!(
@@ -270,10 +307,15 @@ ros_message!(
 /// `diagnostic_msgs/msg/DiagnosticStatus` (`level` is a ROS `byte`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct DiagnosticStatus {
+    /// 0 OK, 1 WARN, 2 ERROR, 3 STALE.
     pub level: u8,
+    /// What is reported on, e.g. `<node name>: tracking`.
     pub name: String,
+    /// A one-line human-readable summary.
     pub message: String,
+    /// The hardware (or node) the status is about.
     pub hardware_id: String,
+    /// Further named values.
     pub values: Vec<KeyValue>,
 }
 ros_message!(
@@ -291,7 +333,9 @@ ros_message!(
 /// `diagnostic_msgs/msg/DiagnosticArray`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct DiagnosticArray {
+    /// The time of the report.
     pub header: Header,
+    /// One status per component.
     pub status: Vec<DiagnosticStatus>,
 }
 ros_message!(

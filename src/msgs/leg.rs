@@ -9,18 +9,30 @@ use crate::model::{Anatomical, Joint, JOINT_NAMES};
 /// `leg_msgs/msg/LegJointAngles`: anatomical values (rad, m), 0 = straight leg.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct LegJointAngles {
+    /// Stamp of the pose; frame W (the hip centre) or empty.
     pub header: Header,
+    /// m, superior shift of the whole leg (link 1).
     pub body_align: f64,
+    /// rad, hip flexion (link 2).
     pub hip_flexion: f64,
+    /// rad, hip adduction (link 3).
     pub hip_adduction: f64,
+    /// rad, hip internal rotation (link 4).
     pub hip_rotation: f64,
+    /// rad, knee flexion (link 5).
     pub knee_flexion: f64,
+    /// m, anterior tibial translation (link 6).
     pub knee_sliding: f64,
+    /// rad, knee varus (link 7).
     pub knee_varus: f64,
+    /// m, medial tibial translation (link 8).
     pub knee_medial: f64,
+    /// m, knee distraction (link 9).
     pub knee_gap: f64,
+    /// rad, tibial internal rotation (link 10).
     pub knee_rotation: f64,
     #[serde(deserialize_with = "super::cdr::strict_string")]
+    /// The procedure the values are for (its locked joints must be 0); empty = the configured one.
     pub procedure: String,
 }
 ros_message!(
@@ -59,6 +71,7 @@ impl LegJointAngles {
         ])
     }
 
+    /// The message of anatomical values `a` (canonical order), with `header` and `procedure`.
     pub fn from_anatomical(header: Header, a: &Anatomical, procedure: String) -> Self {
         Self {
             header,
@@ -81,20 +94,35 @@ impl LegJointAngles {
 /// tracked leg, in the tracking frame (m).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct ModelError {
+    /// Stamp of the tracking sample; frame_id the tracking frame.
     pub header: Header,
+    /// m, the knee (femoral condyle centre) as tracked.
     pub knee_measured: Point,
+    /// m, the knee as the model puts it.
     pub knee_model: Point,
+    /// m, the foot (ankle centre) as tracked.
     pub foot_measured: Point,
+    /// m, the foot as the model puts it.
     pub foot_model: Point,
+    /// m, `knee_model − knee_measured`.
     pub knee_error: Vector3,
+    /// m, `foot_model − foot_measured`.
     pub foot_error: Vector3,
+    /// m, the coupled model's foot (knee translations from the coupling curves) − `foot_measured`.
     pub foot_error_coupled: Vector3,
+    /// m, `|knee_error|`.
     pub knee_error_norm: f64,
+    /// m, `|foot_error|`.
     pub foot_error_norm: f64,
+    /// m, `|foot_error_coupled|`.
     pub foot_error_coupled_norm: f64,
+    /// m, e_max: the model's foot uncertainty bound (`docs/model.md` §8).
     pub uncertainty_bound: f64,
+    /// `foot_error_coupled_norm <= uncertainty_bound`.
     pub within_bound: bool,
+    /// The measured joint values the model was driven with, out-of-limit ones as measured.
     pub measured_angles: LegJointAngles,
+    /// Canonical names of the measured joints outside their configured limits.
     pub out_of_limits: Vec<String>,
 }
 ros_message!(
@@ -164,25 +192,45 @@ impl ModelError {
 /// hip centre (see `msg/msg/KneeCalibration.msg`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct KneeCalibration {
+    /// Stamp of the estimate; frame_id empty (knots are joint values).
     pub header: Header,
+    /// Tracking samples learned from since learning (re)started.
     pub samples: u64,
+    /// rad, knee-flexion knots of the three curves.
     pub flexion_knots: Vec<f64>,
+    /// m, anterior tibial translation at each knot.
     pub sliding_knots: Vec<f64>,
+    /// m, medial tibial translation at each knot.
     pub medial_knots: Vec<f64>,
+    /// m, knee distraction at each knot.
     pub gap_knots: Vec<f64>,
+    /// Samples nearest each knot since the knee curves started under the current hip centre.
     pub knot_samples: Vec<u64>,
+    /// True where the data weigh less than the prior: the knot mostly keeps the configured curve.
     pub prior_only: Vec<bool>,
+    /// rad, the least knee flexion learned from.
     pub flexion_covered_min: f64,
+    /// rad, the greatest knee flexion learned from.
     pub flexion_covered_max: f64,
+    /// m, RMS residual of the fitted sliding.
     pub sliding_rms: f64,
+    /// m, RMS residual of the fitted medial translation.
     pub medial_rms: f64,
+    /// m, RMS residual of the fitted gap.
     pub gap_rms: f64,
+    /// False while the hip motion cannot determine the hip centre.
     pub hip_center_valid: bool,
+    /// m, the SCoRE hip centre in the pelvis body's frame.
     pub hip_center: Point,
+    /// m, RMS residual of the SCoRE fit.
     pub hip_rms_residual: f64,
+    /// rad, the hip's range of motion the hip centre was fitted from.
     pub hip_range_of_motion: f64,
+    /// Samples the knee curves refused as outliers since they (re)started.
     pub outliers: u64,
+    /// True when `~/apply_calibration` would be accepted.
     pub applicable: bool,
+    /// Empty when applicable; else why not.
     pub status: String,
 }
 ros_message!(
