@@ -7,16 +7,22 @@
 
 use super::joints::{Anatomical, Joint};
 
+/// Knots that cannot make a curve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CouplingError {
     #[error("flexion and sliding knots need the same length, at least 2 (got {0} and {1})")]
+    /// The flexion and translation knots differ in number, or are fewer than 2 (the two counts).
     Length(usize, usize),
     #[error("flexion knots must be finite and strictly increasing")]
+    /// A flexion knot is not finite, or the knots do not strictly increase.
     NotIncreasing,
     #[error("translation knots must be finite")]
+    /// A translation knot is not finite.
     NotFinite,
 }
 
+/// One knee translation (m) as a PCHIP curve of knee flexion (rad), flat outside its
+/// knots (`docs/model.md` §9). Despite the name it serves all three translations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlidingCurve {
     x: Vec<f64>,
@@ -63,6 +69,29 @@ impl SlidingCurve {
     }
 
     /// Sliding (m) at knee flexion `flexion` (rad); flat outside the knots.
+    ///
+    /// ```
+    /// use leg_dh::model::SlidingCurve;
+    ///
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// // The default sliding knots of docs/model.md §9: 0 mm at 0°, 14.5 mm at 86.6°,
+    /// // 21 mm at 120°.
+    /// let knots = [0.0, 86.6f64.to_radians(), 120f64.to_radians()];
+    /// let curve = SlidingCurve::new(&knots, &[0.0, 0.0145, 0.021])?;
+    /// assert!(curve.eval(knots[1]) == 0.0145 && curve.eval(knots[2]) == 0.021);
+    /// // Flat outside the knots, and never past them in between.
+    /// assert_eq!(curve.eval(-0.2), 0.0);
+    /// assert_eq!(curve.eval(2.5), 0.021);
+    /// assert!((0..=100).all(|k| {
+    ///     let s = curve.eval(knots[2] * k as f64 / 100.0);
+    ///     (0.0..=0.021).contains(&s)
+    /// }));
+    /// // Two knots make the straight line through them.
+    /// let line = SlidingCurve::new(&[0.0, 1.0], &[0.0, 0.01])?;
+    /// assert!((line.eval(0.25) - 0.0025).abs() < 1e-15);
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn eval(&self, flexion: f64) -> f64 {
         let n = self.x.len();
         if flexion <= self.x[0] {
@@ -96,12 +125,17 @@ impl SlidingCurve {
 /// gap knots give the paper's coupling, sliding only.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KneeCoupling {
+    /// Anterior tibial translation (`knee_sliding`), m.
     pub sliding: SlidingCurve,
+    /// Medial tibial translation (`knee_medial`), m.
     pub medial: SlidingCurve,
+    /// Distraction (`knee_gap`), m.
     pub gap: SlidingCurve,
 }
 
 impl KneeCoupling {
+    /// The three curves on one grid of flexion knots (rad), from the sliding, medial and gap
+    /// knot values (m) in that order; each must have as many knots as `flexion`.
     pub fn new(flexion: &[f64], translations: [&[f64]; 3]) -> Result<Self, CouplingError> {
         let [s, m, g] = translations;
         Ok(Self {
@@ -112,6 +146,31 @@ impl KneeCoupling {
     }
 
     /// (sliding, medial, gap) at `flexion` (rad).
+    ///
+    /// ```
+    /// use leg_dh::model::{Anatomical, Joint, KneeCoupling};
+    ///
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let flexion = [0.0, 0.8, 1.6];
+    /// let coupling = KneeCoupling::new(
+    ///     &flexion,
+    ///     [&[0.0, 0.010, 0.020], &[0.0, -0.001, 0.001], &[0.0, 0.0005, 0.001]],
+    /// )?;
+    /// // Each curve passes through its knots.
+    /// assert_eq!(coupling.eval(0.8), [0.010, -0.001, 0.0005]);
+    /// assert_eq!(coupling.eval(1.6), [0.020, 0.001, 0.001]);
+    ///
+    /// // `apply` sets the three translations from the knee flexion, nothing else.
+    /// let mut a = Anatomical::STRAIGHT;
+    /// a.set(Joint::KneeFlexion, 0.8);
+    /// a.set(Joint::HipFlexion, 0.3);
+    /// let coupled = coupling.apply(&a);
+    /// assert_eq!(coupled.get(Joint::KneeSliding), 0.010);
+    /// assert_eq!(coupled.get(Joint::KneeMedial), -0.001);
+    /// assert_eq!(coupled.get(Joint::HipFlexion), 0.3);
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn eval(&self, flexion: f64) -> [f64; 3] {
         [
             self.sliding.eval(flexion),

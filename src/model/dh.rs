@@ -9,7 +9,9 @@ use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 /// Whether the joint variable of a link replaces θ (revolute) or d (prismatic).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointKind {
+    /// The variable is θ, rad.
     Revolute,
+    /// The variable is d, m.
     Prismatic,
 }
 
@@ -17,10 +19,17 @@ pub enum JointKind {
 /// link, d for a prismatic one) is ignored by [`DhLink::transform`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DhLink {
+    /// Which parameter the joint variable replaces.
     pub kind: JointKind,
+    /// θ, rad: rotation about z_{i−1} (fixed for a prismatic link, whose sine and cosine
+    /// [`DhLink::new`] caches like α's).
     pub theta: f64,
+    /// d, m: offset along z_{i−1} (fixed for a revolute link).
     pub d: f64,
+    /// a, m: offset along x_i.
     pub a: f64,
+    /// α, rad: twist about x_i. Set it through [`DhLink::new`]: the sine and cosine are
+    /// cached there, so a later change of this field does not reach [`DhLink::transform`].
     pub alpha: f64,
     sin_alpha: f64,
     cos_alpha: f64,
@@ -71,6 +80,8 @@ impl DhLink {
     }
 
     #[inline]
+    /// (sin θ, cos θ, d) of the link at joint value `q` (rad or m): the three numbers
+    /// [`DhLink::post_multiply_with`] takes.
     pub fn sin_cos_d(&self, q: f64) -> (f64, f64, f64) {
         match self.kind {
             JointKind::Revolute => {

@@ -38,6 +38,38 @@ impl Leg {
     }
 
     /// Jacobian of the foot (ankle centre, frame 10) with respect to the DH variables.
+    ///
+    /// Its linear rows are the derivative of the foot position, so each column matches a
+    /// central finite difference of forward kinematics; at the straight leg the hip-flexion
+    /// column is (0, L4 + L10, 0): the foot swings anteriorly (+y of W) at the leg's length.
+    ///
+    /// ```
+    /// use leg_dh::model::{Anatomical, Leg, Side, JOINT_COUNT};
+    /// use nalgebra::Vector3;
+    ///
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let leg = Leg::new(Side::Right, 0.453, 0.372)?;
+    /// let straight = leg.to_dh(&Anatomical::STRAIGHT);
+    /// let j = leg.foot_jacobian(&straight);
+    /// assert!((j.fixed_view::<3, 1>(0, 1) - Vector3::new(0.0, 0.825, 0.0)).norm() < 1e-12);
+    /// // Body alignment slides the whole leg along z of W.
+    /// assert!((j.fixed_view::<3, 1>(0, 0) - Vector3::z()).norm() < 1e-12);
+    ///
+    /// let q = leg.to_dh(&Anatomical([0.01, 0.4, 0.1, -0.2, 1.1, 0.005, 0.05, 0.001, 0.002, 0.3]));
+    /// let j = leg.foot_jacobian(&q);
+    /// let h = 1e-6;
+    /// for i in 0..JOINT_COUNT {
+    ///     let (mut plus, mut minus) = (q, q);
+    ///     plus.0[i] += h;
+    ///     minus.0[i] -= h;
+    ///     let fd = (leg.foot_pose(&plus).translation.vector
+    ///         - leg.foot_pose(&minus).translation.vector)
+    ///         / (2.0 * h);
+    ///     assert!((j.fixed_view::<3, 1>(0, i) - fd).norm() < 1e-8, "column {i}");
+    /// }
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn foot_jacobian(&self, q: &DhVariables) -> Jacobian {
         let frames = self.frames(q);
         self.jacobian_from_frames(&frames, FOOT_FRAME)

@@ -17,13 +17,17 @@ pub const JOINT_COUNT: usize = 10;
 pub enum Joint {
     /// Superior shift of the whole leg (m).
     BodyAlign,
+    /// Hip flexion: the knee moves anteriorly (rad).
     HipFlexion,
+    /// Hip adduction: the knee moves medially (rad).
     HipAdduction,
     /// Internal rotation of the femur.
     HipRotation,
+    /// Knee flexion: the foot moves posteriorly (rad).
     KneeFlexion,
     /// Anterior tibial translation (m).
     KneeSliding,
+    /// Knee varus: the foot angles medially (rad).
     KneeVarus,
     /// Medial tibial translation (m).
     KneeMedial,
@@ -37,6 +41,26 @@ pub enum Joint {
 pub const JOINT_NAMES: [&str; JOINT_COUNT] = super::table::names();
 
 impl Joint {
+    /// Every joint, in DH order (link 1 first).
+    ///
+    /// ```
+    /// use leg_dh::model::{Joint, JointKind, JOINT_COUNT, JOINT_NAMES};
+    ///
+    /// // docs/model.md §3.1: ten links, body alignment first, tibial rotation last.
+    /// assert_eq!(JOINT_COUNT, 10);
+    /// assert_eq!(Joint::ALL[0].name(), "body_align");
+    /// assert_eq!(JOINT_NAMES[9], "knee_rotation");
+    /// assert_eq!(Joint::from_name("knee_flexion"), Some(Joint::KneeFlexion));
+    /// // Links 1, 6, 8 and 9 translate (m); the other six rotate (rad).
+    /// let prismatic: Vec<usize> = Joint::ALL
+    ///     .iter()
+    ///     .filter(|j| j.kind() == JointKind::Prismatic)
+    ///     .map(|j| j.index() + 1)
+    ///     .collect();
+    /// assert_eq!(prismatic, [1, 6, 8, 9]);
+    /// assert_eq!(Joint::KneeGap.unit(), "m");
+    /// assert_eq!(Joint::HipFlexion.unit(), "rad");
+    /// ```
     pub const ALL: [Joint; JOINT_COUNT] = [
         Joint::BodyAlign,
         Joint::HipFlexion,
@@ -55,10 +79,12 @@ impl Joint {
         self as usize
     }
 
+    /// The canonical name, e.g. `"knee_flexion"` (the row's name in the leg table).
     pub const fn name(self) -> &'static str {
         JOINT_NAMES[self as usize]
     }
 
+    /// The joint of a canonical name; `None` for any other string (case-sensitive).
     pub fn from_name(name: &str) -> Option<Joint> {
         JOINT_NAMES
             .iter()
@@ -98,10 +124,12 @@ impl Anatomical {
     /// The straight leg: every anatomical value zero.
     pub const STRAIGHT: Anatomical = Anatomical([0.0; JOINT_COUNT]);
 
+    /// The value of `joint` (rad or m).
     pub fn get(&self, joint: Joint) -> f64 {
         self.0[joint.index()]
     }
 
+    /// Sets the value of `joint` (rad or m).
     pub fn set(&mut self, joint: Joint, value: f64) {
         self.0[joint.index()] = value;
     }

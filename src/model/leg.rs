@@ -15,11 +15,14 @@ use super::table::{LegTable, Segment};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
+    /// The right leg, the table of `docs/model.md` §3.1.
     Right,
+    /// The left leg, the mirrored table of `docs/model.md` §3.2.
     Left,
 }
 
 impl Side {
+    /// `"right"` or `"left"`, as config files and messages spell it.
     pub fn name(self) -> &'static str {
         match self {
             Side::Right => "right",
@@ -33,6 +36,7 @@ impl Side {
 pub struct Frame(usize);
 
 impl Frame {
+    /// Frame `n`, or `None` past the foot (n > 10).
     pub const fn new(n: usize) -> Option<Frame> {
         if n <= JOINT_COUNT {
             Some(Frame(n))
@@ -41,20 +45,31 @@ impl Frame {
         }
     }
 
+    /// The frame's number, 0 (W) … 10 (foot).
     pub const fn index(self) -> usize {
         self.0
     }
 }
 
-/// The frames of the points of interest (docs/model.md §5).
+/// The frames of the points of interest (docs/model.md §5). The knee (femoral condyle
+/// centre): origin of DH frame 4.
 pub const KNEE_FRAME: Frame = Frame(4);
+/// The tibia top: origin of DH frame 9.
 pub const TIBIA_TOP_FRAME: Frame = Frame(9);
+/// The foot (ankle centre): DH frame 10.
 pub const FOOT_FRAME: Frame = Frame(JOINT_COUNT);
 
 #[derive(Debug, thiserror::Error, PartialEq)]
+/// A leg that cannot be built.
 pub enum LegError {
+    /// A segment length is zero, negative or not finite.
     #[error("{name} must be a positive, finite length in metres, got {value}")]
-    InvalidLength { name: &'static str, value: f64 },
+    InvalidLength {
+        /// `femur_length` or `tibia_length`.
+        name: &'static str,
+        /// The value given, m.
+        value: f64,
+    },
 }
 
 /// A patient's leg: its side's table with the CT segment lengths, as DH links.
@@ -69,6 +84,7 @@ pub struct Leg {
 /// The pose in W of every DH frame 0…10 (frame 0 is W itself).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegFrames {
+    /// `frames[i]` is the pose of DH frame i in W (metres, rotation matrices).
     pub frames: [IsometryMatrix3<f64>; JOINT_COUNT + 1],
 }
 
@@ -81,18 +97,22 @@ impl Default for LegFrames {
 }
 
 impl LegFrames {
+    /// The pose of `frame` in W.
     pub fn get(&self, frame: Frame) -> &IsometryMatrix3<f64> {
         &self.frames[frame.0]
     }
 
+    /// The knee (femoral condyle centre, origin of frame 4) in W, m.
     pub fn knee(&self) -> Vector3<f64> {
         self.get(KNEE_FRAME).translation.vector
     }
 
+    /// The tibia top (origin of frame 9) in W, m.
     pub fn tibia_top(&self) -> Vector3<f64> {
         self.get(TIBIA_TOP_FRAME).translation.vector
     }
 
+    /// The pose of the foot (ankle centre, frame 10) in W.
     pub fn foot(&self) -> &IsometryMatrix3<f64> {
         self.get(FOOT_FRAME)
     }
@@ -146,18 +166,22 @@ impl Leg {
         })
     }
 
+    /// Which leg this is.
     pub fn side(&self) -> Side {
         self.table.side
     }
 
+    /// The side's DH table the links were built from.
     pub fn table(&self) -> &'static LegTable {
         self.table
     }
 
+    /// L4, the femur length (hip centre → femoral condyle centre), m.
     pub fn femur_length(&self) -> f64 {
         self.femur_length
     }
 
+    /// L10, the tibia length (tibia top → ankle centre), m.
     pub fn tibia_length(&self) -> f64 {
         self.tibia_length
     }
@@ -180,6 +204,40 @@ impl Leg {
     }
 
     /// Every frame 0…10 in W for DH variables `q`, written into `out`.
+    ///
+    /// The straight leg hangs along −z of W, which is also −z of the REP 103 `pelvis`
+    /// frame; 30° of hip flexion alone swings the foot forward to
+    /// (L4 + L10)·(sin 30°, 0, −cos 30°) in `pelvis` (`docs/model.md` §1 and §5):
+    ///
+    /// ```
+    /// use leg_dh::model::{pelvis_from_w, Anatomical, Joint, Leg, LegFrames, Side};
+    /// use nalgebra::{Matrix3, Point3, Vector3};
+    ///
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let (l4, l10) = (0.453, 0.372);
+    /// let leg = Leg::new(Side::Right, l4, l10)?;
+    /// let mut frames = LegFrames::default();
+    /// let in_pelvis = |p: Vector3<f64>| pelvis_from_w().transform_point(&Point3::from(p)).coords;
+    ///
+    /// leg.forward_kinematics(&leg.to_dh(&Anatomical::STRAIGHT), &mut frames);
+    /// let foot = in_pelvis(frames.foot().translation.vector);
+    /// assert!((foot - Vector3::new(0.0, 0.0, -(l4 + l10))).norm() < 1e-15);
+    /// assert!((frames.knee() - Vector3::new(0.0, 0.0, -l4)).norm() < 1e-15);
+    /// // The foot frame's rotation at the straight leg is diag(1, −1, −1) in W.
+    /// let expected = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    /// assert!((frames.foot().rotation.matrix() - expected).abs().max() < 1e-15);
+    ///
+    /// let mut flexed = Anatomical::STRAIGHT;
+    /// flexed.set(Joint::HipFlexion, 30f64.to_radians());
+    /// leg.forward_kinematics(&leg.to_dh(&flexed), &mut frames);
+    /// let foot = in_pelvis(frames.foot().translation.vector);
+    /// // 0.825 m · sin 30° = 0.4125 m anterior (+x of pelvis), 0.825 m · cos 30° down.
+    /// assert!((foot - Vector3::new(0.4125, 0.0, -0.825 * 30f64.to_radians().cos())).norm() < 1e-12);
+    /// // The knee, in W (y anterior): (0, 0.453 · sin 30°, −0.453 · cos 30°).
+    /// assert!((frames.knee() - Vector3::new(0.0, 0.2265, -0.453 * 0.75f64.sqrt())).norm() < 1e-12);
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn forward_kinematics(&self, q: &DhVariables, out: &mut LegFrames) {
         let mut t = IsometryMatrix3::identity();
         out.frames[0] = t;

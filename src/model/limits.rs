@@ -7,11 +7,14 @@ use super::joints::{Anatomical, Joint, JOINT_COUNT};
 /// Inclusive anatomical range of one joint (rad or m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limit {
+    /// The least value allowed (rad or m).
     pub lower: f64,
+    /// The greatest value allowed (rad or m).
     pub upper: f64,
 }
 
 impl Limit {
+    /// `lower <= value <= upper` (false for NaN).
     pub fn contains(&self, value: f64) -> bool {
         self.lower <= value && value <= self.upper
     }
@@ -22,6 +25,7 @@ impl Limit {
 pub struct JointLimits(pub [Limit; JOINT_COUNT]);
 
 impl JointLimits {
+    /// The limit of `joint`.
     pub fn get(&self, joint: Joint) -> Limit {
         self.0[joint.index()]
     }
@@ -30,7 +34,9 @@ impl JointLimits {
 /// A named procedure: which joints are free. Locked joints stay at the straight leg (0).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Procedure {
+    /// The procedure's name, as commands and parameters give it (e.g. `full`).
     pub name: String,
+    /// Per joint in canonical order: true if the procedure uses it, false if locked at 0.
     pub free: [bool; JOINT_COUNT],
 }
 
@@ -43,6 +49,7 @@ impl Procedure {
         }
     }
 
+    /// Whether the procedure lets `joint` move.
     pub fn is_free(&self, joint: Joint) -> bool {
         self.free[joint.index()]
     }
@@ -51,24 +58,40 @@ impl Procedure {
 /// Why a joint vector was rejected; every variant names the joint and the value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum JointError {
+    /// A value is NaN or infinite.
     #[error("{joint}: value {value} is not a finite number")]
-    NotFinite { joint: Joint, value: f64 },
+    NotFinite {
+        /// The joint.
+        joint: Joint,
+        /// The value given.
+        value: f64,
+    },
+    /// A value lies outside its joint's limit.
     #[error("{joint}: {value} {unit} is outside its limit [{lower}, {upper}] {unit}", unit = joint.unit())]
     OutOfRange {
+        /// The joint.
         joint: Joint,
+        /// The value given (rad or m).
         value: f64,
+        /// The limit's lower end (rad or m).
         lower: f64,
+        /// The limit's upper end (rad or m).
         upper: f64,
     },
+    /// A joint the procedure locks was given a value other than 0.
     #[error("{joint}: {value} {unit} moves a joint that procedure '{procedure}' locks at 0 {unit} (straight leg)", unit = joint.unit())]
     LockedJointMoved {
+        /// The joint.
         joint: Joint,
+        /// The value given (rad or m).
         value: f64,
+        /// The procedure that locks it.
         procedure: String,
     },
 }
 
 impl JointError {
+    /// The joint the error is about.
     pub fn joint(&self) -> Joint {
         match self {
             JointError::NotFinite { joint, .. }

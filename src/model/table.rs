@@ -5,7 +5,7 @@
 //!
 //! The right leg is [`RIGHT`]. The left leg is its image through the sagittal plane
 //! (x → −x in W), and that image of a standard DH link is again one:
-//! `M·A(θ, d, a, α)·M = A(−θ, d, −a, α)` with `M = diag(−1, 1, 1)` (docs/model.md §3.3).
+//! `M·A(θ, d, a, α)·M = A(−θ, d, −a, α)` with `M = diag(−1, 1, 1, 1)` (docs/model.md §3.2).
 //! So [`LegTable::mirrored`] negates θ (for a revolute row: q0 and S) and a, and the left
 //! chain is computed as its own table, never by mirroring the right one's result.
 
@@ -20,7 +20,9 @@ use super::leg::Side;
 /// The CT length a row's d is, if any (the femur for link 4, the tibia for link 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Segment {
+    /// Link 4's d carries the femur length L4.
     Femur,
+    /// Link 10's d carries the tibia length L10.
     Tibia,
 }
 
@@ -28,7 +30,9 @@ pub enum Segment {
 /// may pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DefaultLimit {
+    /// The default lower limit (rad or m).
     pub lower: f64,
+    /// The default upper limit (rad or m).
     pub upper: f64,
     /// The widest range a `joint_limits.*` parameter may set: the joint's normal human
     /// range of motion with a margin (docs/model.md §10), so no run-time set can allow a
@@ -41,8 +45,11 @@ pub struct DefaultLimit {
 /// The widest range either limit of a joint may be set to (rad or m), and why.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bound {
+    /// The least value a limit may be set to (rad or m).
     pub lower: f64,
+    /// The greatest value a limit may be set to (rad or m).
     pub upper: f64,
+    /// The norms and margin the bound comes from.
     pub note: &'static str,
 }
 
@@ -51,6 +58,7 @@ pub struct Bound {
 pub struct Row {
     /// The canonical joint name.
     pub name: &'static str,
+    /// Revolute or prismatic.
     pub kind: JointKind,
     /// θ of a prismatic link (a revolute link's θ is its variable).
     pub theta: f64,
@@ -59,19 +67,24 @@ pub struct Row {
     pub d: f64,
     /// The CT length added to d.
     pub segment: Option<Segment>,
+    /// a, m (0 in every row of this chain).
     pub a: f64,
+    /// α, rad.
     pub alpha: f64,
     /// The DH variable of the straight leg.
     pub q0: f64,
     /// The sign of the anatomical sense along the link's z axis: `q = q0 + S·anat`.
     pub sign: f64,
+    /// The default limit and its bound (`docs/model.md` §10).
     pub limit: DefaultLimit,
 }
 
 /// The ten rows of one side, in DH order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegTable {
+    /// The side the table is for.
     pub side: Side,
+    /// The rows, link 1 first.
     pub rows: [Row; JOINT_COUNT],
 }
 
@@ -339,6 +352,7 @@ pub const RIGHT: LegTable = LegTable {
 pub const LEFT: LegTable = RIGHT.mirrored();
 
 impl LegTable {
+    /// The table of `side`: [`RIGHT`] or [`LEFT`].
     pub const fn of(side: Side) -> &'static LegTable {
         match side {
             Side::Right => &RIGHT,
