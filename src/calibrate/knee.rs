@@ -117,6 +117,7 @@ pub struct KneeEstimate {
     pub prior: [Vec<f64>; 3],
     /// Smallest and largest flexion sampled (rad); `None` without samples.
     pub coverage: Option<(f64, f64)>,
+    /// Samples fitted (neither rejected nor outliers).
     pub samples: u64,
     /// Samples ignored for a non-finite value.
     pub rejected: u64,
@@ -228,10 +229,12 @@ impl KneeCurves {
         Ok(self)
     }
 
+    /// The flexion knots (rad).
     pub fn knots(&self) -> &[f64] {
         &self.knots[..self.len]
     }
 
+    /// The prior's weight `w`, in samples.
     pub fn prior_weight(&self) -> f64 {
         self.prior_weight
     }
@@ -282,6 +285,7 @@ impl KneeCurves {
         self.gate = None;
     }
 
+    /// Whether a gate is set (see [`set_gate`](Self::set_gate)).
     pub fn has_gate(&self) -> bool {
         self.gate.is_some()
     }
@@ -376,6 +380,7 @@ impl KneeCurves {
         self.hi = self.hi.max(flexion);
     }
 
+    /// Samples fitted (neither rejected nor outliers).
     pub fn samples(&self) -> u64 {
         self.samples
     }
@@ -413,6 +418,45 @@ impl KneeCurves {
 
     /// Solves the three fits (tridiagonal, Thomas algorithm: the matrix is symmetric
     /// positive definite, the ridge > 0, so no pivoting is needed).
+    ///
+    /// Noiseless samples of a known knee, fitted against an all-zero prior, give back its
+    /// curves at the knots: a curve linear between the knots is one the hat basis holds
+    /// exactly, and the prior's few samples of weight per knot move a knot that hundreds
+    /// of samples weigh on by less than 0.01 mm.
+    ///
+    /// ```
+    /// use leg_dh::calibrate::KneeCurves;
+    ///
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// // Knots every 5° over 0…120°.
+    /// let knots: Vec<f64> = (0..=24).map(|k| (5.0 * k as f64).to_radians()).collect();
+    /// // The knee: a sliding rising evenly to 21 mm at 120°, a medial shift of 0 up to 60°
+    /// // and then 2 mm per 60° (a kink on a knot), a constant 1 mm gap.
+    /// let knee = |flexion: f64| {
+    ///     let degrees = flexion.to_degrees();
+    ///     [0.021 * degrees / 120.0, 0.002 * (degrees - 60.0).max(0.0) / 60.0, 0.001]
+    /// };
+    /// let zero = vec![0.0; knots.len()];
+    /// let mut fit = KneeCurves::new(&knots, [&zero, &zero, &zero])?;
+    /// let n = 60_000;
+    /// for i in 0..=n {
+    ///     let flexion = knots[24] * i as f64 / n as f64;
+    ///     fit.update(flexion, knee(flexion));
+    /// }
+    /// let estimate = fit.estimate();
+    /// assert_eq!(estimate.samples, 60_001);
+    /// for (k, &flexion) in knots.iter().enumerate() {
+    ///     for (curve, truth) in estimate.curves.iter().zip(knee(flexion)) {
+    ///         // Within 0.01 mm of the truth at every knot.
+    ///         assert!((curve[k] - truth).abs() < 1e-5, "knot {k}: {} vs {truth}", curve[k]);
+    ///     }
+    /// }
+    /// // Every knot is determined by its own data, not by the prior.
+    /// assert!(estimate.prior_only.iter().all(|p| !p));
+    /// assert!(estimate.rms.iter().all(|r| *r < 1e-5));
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn estimate(&self) -> KneeEstimate {
         let m = self.len;
         let (ridge, link) = self.penalty();

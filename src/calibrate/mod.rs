@@ -52,10 +52,23 @@ pub use score::{HipCentre, HipCriteria, HipEstimate};
 /// what is missing, in the user's units (degrees, millimetres).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
+    /// Too few pelvis–femur pose pairs for SCoRE.
     #[error("hip centre: {got} samples (SCoRE needs ≥ {need})")]
-    TooFewSamples { got: u64, need: u64 },
+    TooFewSamples {
+        /// Samples accumulated.
+        got: u64,
+        /// Samples needed.
+        need: u64,
+    },
+    /// The femur turned too little relative to the pelvis.
     #[error("hip moved {}° (SCoRE needs ≥ {}°)", deg(*.moved), deg(*.need))]
-    HipRange { moved: f64, need: f64 },
+    HipRange {
+        /// The hip's range of motion (rad).
+        moved: f64,
+        /// The least range accepted (rad).
+        need: f64,
+    },
+    /// The hip turned about one axis only, which leaves the centre free along it.
     #[error(
         "hip rotated about one axis only (second axis {}° RMS, condition {condition:.1e} < \
          {need:.0e}): the centre is undetermined along that axis; abduct or rotate the hip too",
@@ -64,43 +77,83 @@ pub enum CalibrationError {
     SingleAxis {
         /// RMS rotation about the second principal axis (rad).
         second_axis: f64,
+        /// Smallest over largest eigenvalue of the SCoRE normal matrix.
         condition: f64,
+        /// The least condition accepted.
         need: f64,
     },
+    /// The poses do not fit one point fixed in both bodies.
     #[error(
         "hip poses do not fit a ball joint: RMS residual {:.2} mm (≤ {:.2} mm expected); \
          are these the pelvis and femur bodies?",
         1e3 * .rms, 1e3 * .max
     )]
-    Residual { rms: f64, max: f64 },
+    Residual {
+        /// RMS distance between the two bodies' estimates of the centre (m).
+        rms: f64,
+        /// The largest RMS accepted (m).
+        max: f64,
+    },
+    /// The centre's standard error is too large.
     #[error(
         "hip centre determined to ±{:.2} mm only (needs ≤ {:.2} mm): more motion, in more directions",
         1e3 * .std_error, 1e3 * .max
     )]
-    PoorlyDetermined { std_error: f64, max: f64 },
+    PoorlyDetermined {
+        /// Standard error of the centre along its worst direction (m).
+        std_error: f64,
+        /// The largest standard error accepted (m).
+        max: f64,
+    },
+    /// Fewer than 2 or more than [`MAX_KNOTS`] knee knots.
     #[error("knee knots: {got} given, need 2 to {max}")]
-    KnotCount { got: usize, max: usize },
+    KnotCount {
+        /// Knots given.
+        got: usize,
+        /// The most allowed.
+        max: usize,
+    },
+    /// A knee knot is not finite, or the knots do not strictly increase.
     #[error("knee knots must be finite and strictly increasing")]
     KnotsNotIncreasing,
+    /// A prior curve has another number of values than there are knots.
     #[error("knee prior '{curve}': {got} values for {need} knots")]
     PriorLength {
+        /// The curve (`knee_sliding`, `knee_medial` or `knee_gap`).
         curve: &'static str,
+        /// Values given.
         got: usize,
+        /// Knots (values needed).
         need: usize,
     },
+    /// A prior curve has a non-finite value.
     #[error("knee prior '{curve}' is not finite")]
-    PriorNotFinite { curve: &'static str },
+    PriorNotFinite {
+        /// The curve (`knee_sliding`, `knee_medial` or `knee_gap`).
+        curve: &'static str,
+    },
+    /// The prior weight (samples) is not finite and positive.
     #[error("knee prior weight must be finite and > 0 (got {0})")]
     PriorWeight(f64),
+    /// A translation bound (m) is not positive.
     #[error("knee translation bound must be > 0 m (got {0})")]
     Bound(f64),
+    /// The knee curves have no samples.
     #[error("no knee flexion samples")]
     NoFlexion,
+    /// The samples span too little knee flexion.
     #[error(
         "flexion covered {}–{}° only (needs a span of ≥ {}°)",
         deg(*.from), deg(*.to), deg(*.need)
     )]
-    FlexionCoverage { from: f64, to: f64, need: f64 },
+    FlexionCoverage {
+        /// The least flexion sampled (rad).
+        from: f64,
+        /// The greatest flexion sampled (rad).
+        to: f64,
+        /// The span needed (rad).
+        need: f64,
+    },
 }
 
 /// Radians as degrees for a message: one decimal, none when it is zero ("15", "4.2").

@@ -26,6 +26,7 @@ use crate::measure::RigidPose;
 /// What [`HipCentre::estimate`] demands of the motion before it answers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HipCriteria {
+    /// Fewest pose pairs [`HipCentre::estimate`] answers from (at least 3 in any case).
     pub min_samples: u64,
     /// Largest femur rotation relative to the pelvis from the first sample's (rad).
     pub min_range: f64,
@@ -72,6 +73,7 @@ pub struct HipEstimate {
     pub condition: f64,
     /// Standard error of `in_pelvis` along its worst direction (m).
     pub std_error: f64,
+    /// Pose pairs the estimate is from.
     pub samples: u64,
 }
 
@@ -100,10 +102,12 @@ impl Default for HipCentre {
 }
 
 impl HipCentre {
+    /// An empty accumulator with the default [`HipCriteria`].
     pub fn new() -> Self {
         Self::with_criteria(HipCriteria::default())
     }
 
+    /// An empty accumulator with `criteria`.
     pub fn with_criteria(criteria: HipCriteria) -> Self {
         Self {
             criteria,
@@ -121,6 +125,7 @@ impl HipCentre {
         }
     }
 
+    /// What [`estimate`](Self::estimate) demands.
     pub fn criteria(&self) -> &HipCriteria {
         &self.criteria
     }
@@ -156,6 +161,7 @@ impl HipCentre {
         self.samples += 1;
     }
 
+    /// Pose pairs accumulated (non-finite ones excluded).
     pub fn samples(&self) -> u64 {
         self.samples
     }

@@ -2,6 +2,7 @@
 
 use anyhow::Context;
 
+/// Runs the node with its command-line `args` (`--ros-args ...`) until it is stopped.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     large_buffers_mapped();
     crate::node::run(args).context("leg_dh node")

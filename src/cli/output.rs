@@ -20,14 +20,25 @@ use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// Why an output was not written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
+    /// The target may not be written (a device, an input of the run, a dangling link, …).
     #[error("{path}: {reason}")]
-    Refused { path: String, reason: String },
+    Refused {
+        /// The target.
+        path: String,
+        /// Why it is refused.
+        reason: String,
+    },
+    /// A file-system operation failed.
     #[error("{action} {path}: {source}")]
     Io {
+        /// What was being done (`creating`, `writing`, `renaming to`, …).
         action: &'static str,
+        /// The file or directory it was done to.
         path: String,
+        /// The operating system's error.
         source: io::Error,
     },
 }
@@ -279,6 +290,7 @@ pub struct Staged {
 }
 
 impl Staged {
+    /// An empty set: nothing staged yet.
     pub fn new() -> Self {
         Self::default()
     }

@@ -26,7 +26,9 @@ const FIGURES: [(&str, Plot); 3] = [
 
 /// What `run` wrote, for the caller's one-line report.
 pub struct Outcome {
+    /// Samples measured (the rows of `errors.csv`).
     pub samples: usize,
+    /// The document written as `summary.json`.
     pub summary: serde_json::Value,
 }
 
@@ -59,6 +61,9 @@ fn names(plots_on: bool) -> impl Iterator<Item = &'static str> {
     )
 }
 
+/// Replays the tracking topics of `bag` through the measurement of `config` and writes
+/// `errors.csv`, `summary.json` and (with `plots_on`) the figures into the directory
+/// `out`, all or nothing (src/cli/output.rs).
 pub fn run(bag: &Path, config: &LegConfig, out: &Path, plots_on: bool) -> anyhow::Result<Outcome> {
     refuse_inputs(bag, None, out, plots_on)?;
     let measurer = config.measurer()?;

@@ -1,7 +1,7 @@
 //! `errors.csv`: one row per paired sample; columns named as the node's `ModelError`
 //! fields. Metres, radians, seconds; floats in shortest round-trip form.
 //!
-//! Each column's name and value are one `serialize_field` call of [`Record`], and the
+//! Each column's name and value are one `serialize_field` call of `Record`, and the
 //! header is what `csv` writes from those names, so the two cannot fall out of step. The
 //! impl is by hand rather than derived because the joint columns take their names from
 //! [`crate::model::JOINT_NAMES`] (a derived struct would need a second copy of them, and `csv` cannot
@@ -26,6 +26,7 @@ pub fn header() -> io::Result<Vec<String>> {
     Ok(r.headers()?.iter().map(str::to_owned).collect())
 }
 
+/// Writes the header and one row per sample of `rows` as CSV to `out`.
 pub fn write(rows: &[Row], out: impl Write) -> io::Result<()> {
     // The header is written on its own so that a replay with no rows still has one.
     let mut w = csv::WriterBuilder::new()

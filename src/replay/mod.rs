@@ -24,22 +24,31 @@ pub struct Row {
     pub stamp_ns: i64,
     /// The pelvis and femur bodies' poses (what a functional hip-centre fit needs).
     pub pelvis: RigidPose,
+    /// The femur body's pose of the same sample.
     pub femur: RigidPose,
+    /// The model against the tracked leg for this sample.
     pub m: Measurement,
 }
 
 /// What happened to every pose in the bag.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Counts {
+    /// Poses read per body (pelvis, femur, tibia).
     pub messages: [usize; 3],
+    /// Poses per body that found no partners within the pairing tolerance (or were
+    /// dropped from a full queue).
     pub unpaired: [usize; 3],
+    /// Poses per body whose stamp went backwards.
     pub out_of_order: [usize; 3],
     /// Paired samples refused by validation or measurement, by reason.
     pub invalid: BTreeMap<String, usize>,
 }
 
+/// The result of a replay: one row per measured sample, and what became of the rest.
 pub struct Replay {
+    /// The measured samples, in the order they were paired.
     pub rows: Vec<Row>,
+    /// What happened to every pose.
     pub counts: Counts,
 }
 

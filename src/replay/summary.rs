@@ -11,10 +11,15 @@ use crate::model::Joint;
 /// min / median / mean / p99 / max of a series (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Stats {
+    /// The smallest value.
     pub min: f64,
+    /// The median (nearest rank).
     pub median: f64,
+    /// The mean.
     pub mean: f64,
+    /// The 99th percentile (nearest rank).
     pub p99: f64,
+    /// The largest value.
     pub max: f64,
 }
 

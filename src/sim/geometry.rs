@@ -5,16 +5,19 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
+/// The rotation by `a` (rad) about x.
 pub fn rx(a: f64) -> Rotation3<f64> {
     let (s, c) = libm::sincos(a);
     Rotation3::from_matrix_unchecked(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c))
 }
 
+/// The rotation by `a` (rad) about y.
 pub fn ry(a: f64) -> Rotation3<f64> {
     let (s, c) = libm::sincos(a);
     Rotation3::from_matrix_unchecked(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c))
 }
 
+/// The rotation by `a` (rad) about z.
 pub fn rz(a: f64) -> Rotation3<f64> {
     let (s, c) = libm::sincos(a);
     Rotation3::from_matrix_unchecked(Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))

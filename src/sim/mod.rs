@@ -53,6 +53,7 @@ pub const TIBIA_TOP_TOPIC: &str = "/ground_truth/tibia_top";
 
 /// The paper's session: 3.58 min at 120 Hz.
 pub const DEFAULT_DURATION: f64 = 214.8;
+/// Tracking rate (Hz) of the paper's session.
 pub const DEFAULT_RATE: f64 = 120.0;
 /// The first stamp (ns since the epoch); log time = stamp for every message.
 pub const DEFAULT_START_NS: i64 = 1_700_000_000_000_000_000;
@@ -78,14 +79,25 @@ const CT_LENGTH_ERROR: f64 = 0.4e-3;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 #[derive(Debug, thiserror::Error)]
+/// Why a session could not be simulated or written.
 pub enum SimError {
+    /// An option is out of range.
     #[error("{name}: {reason}")]
-    InvalidOption { name: &'static str, reason: String },
+    InvalidOption {
+        /// The option, by its field name (e.g. `duration`).
+        name: &'static str,
+        /// What is wrong with its value.
+        reason: String,
+    },
     #[error(transparent)]
+    /// The bag could not be written.
     Bag(#[from] BagError),
     #[error("{path}: {source}")]
+    /// The parameter file could not be written.
     Io {
+        /// The file.
         path: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
 }
@@ -102,8 +114,10 @@ pub struct Patient {
     pub hip_center_error: Option<Vector3<f64>>,
 }
 
-/// Unseen patient: a taller leg whose knee slides up to 27 mm (not the default curve's 21 mm).
+/// Unseen patient: a taller leg whose knee slides up to 27 mm (not the default curve's
+/// 21 mm). Its true femur length L4 (m).
 pub const UNSEEN_FEMUR_LENGTH: f64 = 0.478;
+/// True tibia length L10 (m) of the unseen patient.
 pub const UNSEEN_TIBIA_LENGTH: f64 = 0.391;
 
 impl Patient {
@@ -245,8 +259,10 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Every preset.
     pub const ALL: [Preset; 2] = [Preset::Default, Preset::Unseen];
 
+    /// The preset's name on the command line (`default`, `unseen`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Default => "default",
@@ -294,6 +310,7 @@ pub struct SimOptions {
     pub tibia_length: f64,
     /// The rest of the true patient and its CT hip-centre error.
     pub patient: Patient,
+    /// The first sample's stamp (ns since the epoch).
     pub start_ns: i64,
 }
 
@@ -359,7 +376,9 @@ pub struct Truth {
     pub model_frame: Isometry3<f64>,
     /// K, P, F in the tracking frame.
     pub knee: Vector3<f64>,
+    /// K, the condyle centre, in the tracking frame (m).
     pub tibia_top: Vector3<f64>,
+    /// P, the tibia top, in the tracking frame (m).
     pub foot: Vector3<f64>,
     /// Noise-free rigid-body poses (pelvis, femur, tibia) in the tracking frame.
     pub bodies: [Isometry3<f64>; 3],
@@ -368,8 +387,11 @@ pub struct Truth {
 /// One sample as tracked: the truth and the noisy rigid-body poses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// Position in the session, from 0.
     pub index: usize,
+    /// The sample's stamp and log time (ns since the epoch).
     pub stamp_ns: i64,
+    /// The exact leg at the sample's time.
     pub truth: Truth,
     /// Tracked poses (pelvis, femur, tibia) in the tracking frame, marker noise added.
     pub tracked: [Isometry3<f64>; 3],
@@ -387,6 +409,7 @@ pub struct Session {
 }
 
 impl Session {
+    /// A session of `options`, checked (lengths, rate, duration, patient).
     pub fn new(options: SimOptions) -> Result<Self, SimError> {
         let count = sample_count(&options)?;
         for (name, v) in [
@@ -427,6 +450,7 @@ impl Session {
         })
     }
 
+    /// The options the session was made from.
     pub fn options(&self) -> &SimOptions {
         &self.options
     }
@@ -436,6 +460,7 @@ impl Session {
         self.count
     }
 
+    /// True for a session of no samples.
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
@@ -450,6 +475,7 @@ impl Session {
         i as f64 / self.options.rate
     }
 
+    /// Stamp of sample `i` (ns since the epoch).
     pub fn stamp_ns(&self, i: usize) -> i64 {
         self.options.start_ns + (i as f64 * 1e9 / self.options.rate).round() as i64
     }
@@ -682,8 +708,11 @@ pub fn config_path(bag: &Path) -> PathBuf {
 /// What [`simulate`] wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimReport {
+    /// Samples written.
     pub samples: usize,
+    /// The bag written.
     pub bag: PathBuf,
+    /// The parameter file written beside it.
     pub config: PathBuf,
 }
 

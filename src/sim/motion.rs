@@ -15,7 +15,9 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// Knee flexion cycle (s), a surgeon flexing and extending the knee.
 pub const KNEE_PERIOD: f64 = 10.0;
+/// Least knee flexion of the motion (rad): 5° of hyperextension.
 pub const KNEE_FLEXION_MIN: f64 = -5.0 * DEG;
+/// Greatest knee flexion of the motion (rad).
 pub const KNEE_FLEXION_MAX: f64 = 120.0 * DEG;
 /// Varus and knee rotation are zero up to this flexion and fully open 15° later.
 pub const LOCKED_BELOW: f64 = 10.0 * DEG;
@@ -50,14 +52,19 @@ pub enum FlexionCurve {
     /// from `to` on, and between them a rise with zero slope at both ends. Not a
     /// polynomial, so a cubic spline only approximates it.
     Ramp {
+        /// The value up to `from` (m).
         base: f64,
+        /// The total rise (m, negative for a fall).
         rise: f64,
+        /// Flexion where the rise starts (rad).
         from: f64,
+        /// Flexion where it ends (rad).
         to: f64,
     },
 }
 
 impl FlexionCurve {
+    /// The translation (m) at knee flexion `f` (rad).
     pub fn at(&self, f: f64) -> f64 {
         match *self {
             Self::Zero => 0.0,
@@ -100,8 +107,11 @@ impl FlexionCurve {
 /// amplitudes of the drifts on top.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Knee {
+    /// True anterior tibial translation.
     pub sliding: FlexionCurve,
+    /// True medial tibial translation.
     pub medial: FlexionCurve,
+    /// True distraction.
     pub gap: FlexionCurve,
     /// Medial drift `medial_drift·sin(…)` (m), period 11.9 s.
     pub medial_drift: f64,
