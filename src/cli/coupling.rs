@@ -4,16 +4,19 @@
 
 use std::io::{BufRead, Write};
 
-use super::fk::{next_line, Line, MAX_LINE_BYTES};
+use super::lines::for_each_line;
 use crate::config::LegConfig;
 use crate::model::coupling::KneeCoupling;
 
+/// The CSV header line (m for the translations, rad for the flexion).
 pub const HEADER: &str = "knee_flexion,knee_sliding,knee_medial,knee_gap";
 
 /// How many values were evaluated and how many refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Counts {
+    /// Values evaluated (rows written).
     pub evaluated: usize,
+    /// Values refused (lines written on the error stream).
     pub rejected: usize,
 }
 
@@ -55,12 +58,12 @@ impl<O: Write, E: Write> Evaluator<'_, O, E> {
 /// Evaluates the curves of `config` at each comma-separated value of `list`, or, with
 /// no list, at each non-empty, non-`#` line of `input`. A refused value (not a finite
 /// number, an empty list item, a line that is not UTF-8 or longer than
-/// [`MAX_LINE_BYTES`]) is reported on `errors` with its position and the run goes on;
+/// [`MAX_LINE_BYTES`](super::fk::MAX_LINE_BYTES)) is reported on `errors` with its position and the run goes on;
 /// the rows of the others are written in order.
 pub fn run(
     config: &LegConfig,
     list: Option<&str>,
-    mut input: impl BufRead,
+    input: impl BufRead,
     out: impl Write,
     errors: impl Write,
 ) -> anyhow::Result<Counts> {
@@ -87,30 +90,9 @@ pub fn run(
                 ev.push(&format!("--flexion value {}", i + 1), value)?;
             }
         }
-        None => {
-            let mut buf = Vec::new();
-            let mut n = 0;
-            while let Some(line) = next_line(&mut input, &mut buf)? {
-                n += 1;
-                let value = match line {
-                    Line::TooLong => Err(format!("longer than {MAX_LINE_BYTES} bytes; skipped")),
-                    Line::Bytes => {
-                        let bytes = buf.trim_ascii();
-                        if bytes.is_empty() || bytes.starts_with(b"#") {
-                            continue;
-                        }
-                        match std::str::from_utf8(bytes) {
-                            Ok(text) => parse_flexion(text),
-                            Err(e) => Err(format!(
-                                "not UTF-8 text (invalid byte at column {})",
-                                e.valid_up_to() + 1
-                            )),
-                        }
-                    }
-                };
-                ev.push(&format!("line {n}"), value)?;
-            }
-        }
+        None => for_each_line(input, "", |n, text| {
+            ev.push(&format!("line {n}"), text.and_then(parse_flexion))
+        })?,
     }
     ev.out.flush()?;
     ev.errors.flush()?;
@@ -120,6 +102,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cli::fk::MAX_LINE_BYTES;
 
     fn run_str(list: Option<&str>, input: &[u8]) -> (Vec<String>, String, Counts) {
         let (mut out, mut err) = (Vec::new(), Vec::new());

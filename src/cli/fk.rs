@@ -4,6 +4,8 @@ use std::io::{BufRead, Write};
 
 use serde::Serialize;
 
+use super::lines::for_each_line;
+pub use super::lines::MAX_LINE_BYTES;
 use crate::config::LegConfig;
 use crate::model::limits::validate;
 use crate::model::{Anatomical, DhVariables, Leg, Procedure, JOINT_COUNT};
@@ -56,60 +58,6 @@ pub fn parse_vector(text: &str) -> Result<[f64; JOINT_COUNT], String> {
     Ok(out)
 }
 
-/// Longest input line (bytes, without its newline). A joint vector is ten numbers,
-/// under 300 bytes even at full precision with spaces; 64 KiB leaves room for any
-/// spacing or comment while bounding what one line (a binary file piped in by mistake,
-/// a stream without newlines) can make `fk` hold in memory.
-pub const MAX_LINE_BYTES: usize = 64 * 1024;
-
-/// One line of input: its bytes, or that it was longer than [`MAX_LINE_BYTES`] (its
-/// bytes were read past, not kept).
-pub(crate) enum Line {
-    Bytes,
-    TooLong,
-}
-
-/// Reads the next line into `buf` (without the newline), keeping at most
-/// [`MAX_LINE_BYTES`]. `None` at the end of the input.
-pub(crate) fn next_line(
-    input: &mut impl BufRead,
-    buf: &mut Vec<u8>,
-) -> std::io::Result<Option<Line>> {
-    buf.clear();
-    let (mut any, mut too_long) = (false, false);
-    loop {
-        let avail = match input.fill_buf() {
-            Ok(a) => a,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
-        };
-        if avail.is_empty() {
-            return Ok(match (any, too_long) {
-                (false, _) => None,
-                (true, true) => Some(Line::TooLong),
-                (true, false) => Some(Line::Bytes),
-            });
-        }
-        any = true;
-        let (chunk, used, end) = match avail.iter().position(|c| *c == b'\n') {
-            Some(p) => (&avail[..p], p + 1, true),
-            None => (avail, avail.len(), false),
-        };
-        if !too_long {
-            if buf.len() + chunk.len() > MAX_LINE_BYTES {
-                too_long = true;
-                buf.clear();
-            } else {
-                buf.extend_from_slice(chunk);
-            }
-        }
-        input.consume(used);
-        if end {
-            return Ok(Some(if too_long { Line::TooLong } else { Line::Bytes }));
-        }
-    }
-}
-
 fn evaluate(
     leg: &Leg,
     config: &LegConfig,
@@ -153,44 +101,29 @@ pub fn run(
     config: &LegConfig,
     procedure: Option<&str>,
     dh: bool,
-    mut input: impl BufRead,
+    input: impl BufRead,
     mut output: impl Write,
 ) -> anyhow::Result<usize> {
     let leg = config.leg()?;
     let procedure = config.procedure(procedure)?;
     let mut rejected = 0;
-    let mut buf = Vec::new();
-    let mut n = 0;
-    while let Some(line) = next_line(&mut input, &mut buf)? {
-        n += 1;
-        let result = match line {
-            Line::TooLong => Err(format!(
-                "longer than {MAX_LINE_BYTES} bytes; skipped (a joint vector is ten numbers)"
-            )),
-            Line::Bytes => {
-                let bytes = buf.trim_ascii();
-                if bytes.is_empty() || bytes.starts_with(b"#") {
-                    continue;
+    for_each_line(
+        input,
+        " (a joint vector is ten numbers)",
+        |n, text| -> anyhow::Result<()> {
+            let result = text.and_then(|text| evaluate(&leg, config, procedure, dh, n, text));
+            let json = match result {
+                Ok(ok) => serde_json::to_string(&ok)?,
+                Err(error) => {
+                    rejected += 1;
+                    tracing::warn!(line = n, %error, "rejected joint vector");
+                    serde_json::to_string(&ErrorLine { line: n, error })?
                 }
-                match std::str::from_utf8(bytes) {
-                    Ok(text) => evaluate(&leg, config, procedure, dh, n, text),
-                    Err(e) => Err(format!(
-                        "not UTF-8 text (invalid byte at column {})",
-                        e.valid_up_to() + 1
-                    )),
-                }
-            }
-        };
-        let json = match result {
-            Ok(ok) => serde_json::to_string(&ok)?,
-            Err(error) => {
-                rejected += 1;
-                tracing::warn!(line = n, %error, "rejected joint vector");
-                serde_json::to_string(&ErrorLine { line: n, error })?
-            }
-        };
-        writeln!(output, "{json}")?;
-    }
+            };
+            writeln!(output, "{json}")?;
+            Ok(())
+        },
+    )?;
     output.flush()?;
     Ok(rejected)
 }

@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod coupling;
 pub mod fk;
+mod lines;
 pub mod node;
 pub mod output;
 pub mod replay;
