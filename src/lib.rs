@@ -13,6 +13,7 @@ pub mod model;
 pub mod msgs;
 pub mod node;
 pub mod params;
+mod plot;
 pub mod replay;
 pub mod sim;
 pub mod urdf;

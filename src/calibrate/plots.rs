@@ -7,8 +7,7 @@ use plotters::prelude::*;
 
 use super::KneeEstimate;
 use crate::model::SlidingCurve;
-
-type PlotResult = Result<(), Box<dyn std::error::Error>>;
+use crate::plot::{legend, panel, PlotResult};
 
 /// At most this many sample points per panel: the SVG stays small.
 const MAX_POINTS: usize = 500;
@@ -48,20 +47,12 @@ pub fn knee_translations(
             (a.min(y), b.max(y))
         });
         let pad = ((hi - lo) * 0.1).max(0.1);
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!("{} against knee flexion", names[c]),
-                ("sans-serif", 18),
-            )
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x_lo..x_hi, (lo - pad)..(hi + pad))?;
-        chart
-            .configure_mesh()
-            .x_desc("knee flexion (deg)")
-            .y_desc("mm")
-            .draw()?;
+        let mut chart = panel(
+            area,
+            &format!("{} against knee flexion", names[c]),
+            (x_lo..x_hi, "knee flexion (deg)"),
+            ((lo - pad)..(hi + pad), "mm"),
+        )?;
         chart
             .draw_series(measured.iter().step_by(step).map(|(f, t)| {
                 Circle::new((deg(*f), t[c] * 1e3), 1, RGBColor(150, 150, 150).filled())
@@ -80,11 +71,7 @@ pub fn knee_translations(
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        legend(&mut chart)?;
     }
     root.present()?;
     Ok(())

@@ -8,8 +8,7 @@ use plotters::prelude::*;
 
 use super::Row;
 use crate::model::Joint;
-
-type PlotResult = Result<(), Box<dyn std::error::Error>>;
+use crate::plot::{legend, panel, PlotResult};
 
 /// At most this many points per series: a 3.58 min session at 120 Hz is 25,776 samples,
 /// more than a figure can show, and the SVG stays small.
@@ -51,17 +50,7 @@ fn time_panel(
             .iter()
             .flat_map(|s| rows.iter().step_by(step).map(|r| (s.value)(r))),
     );
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x, y)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc(y_desc)
-        .draw()?;
+    let mut chart = panel(area, caption, (x, "time (s)"), (y, y_desc))?;
     for s in series {
         let color = s.color;
         chart
@@ -72,12 +61,7 @@ fn time_panel(
             .label(s.label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 fn deg(j: Joint) -> impl Fn(&Row) -> f64 {
@@ -205,17 +189,7 @@ pub fn workspace(rows: &[Row], path: &Path) -> PlotResult {
             sets.iter()
                 .flat_map(|(_, _, f)| rows.iter().step_by(step).map(move |r| f(r)[v] * 1e3)),
         );
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xs, ys)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc("superior z (mm)")
-            .draw()?;
+        let mut chart = panel(area, caption, (xs, x_desc), (ys, "superior z (mm)"))?;
         for (label, color, f) in sets {
             chart
                 .draw_series(
@@ -226,11 +200,7 @@ pub fn workspace(rows: &[Row], path: &Path) -> PlotResult {
                 .label(label)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        legend(&mut chart)?;
     }
     root.present()?;
     Ok(())
