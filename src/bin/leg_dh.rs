@@ -62,25 +62,7 @@ enum Command {
     /// Calibrate a patient from a recorded sweep: the hip centre by SCoRE and the knee
     /// translations as curves of flexion (the configured curves as the prior), written as
     /// a complete parameter file the node and `replay` load as it is.
-    Calibrate {
-        /// A .mcap file or a rosbag2 directory with the tracking topics.
-        bag: PathBuf,
-        /// ROS 2 parameter file with the CT calibration.
-        #[arg(long)]
-        config: PathBuf,
-        /// The calibrated parameter file to write.
-        #[arg(long, short)]
-        out: PathBuf,
-        /// Use poses from this many seconds after the bag's first one.
-        #[arg(long)]
-        from: Option<f64>,
-        /// ... up to this many seconds after it.
-        #[arg(long)]
-        to: Option<f64>,
-        /// Write the figure of the measured translations and the curves into DIR.
-        #[arg(long)]
-        plots: Option<PathBuf>,
-    },
+    Calibrate(leg_dh::cli::calibrate::Options),
     /// Write the URDF of the configured leg (joint values anatomical, 0 = straight leg).
     Urdf {
         /// ROS 2 parameter file; default: the built-in patient.
@@ -254,8 +236,11 @@ fn inputs(command: &Command) -> Vec<(&'static str, &Path)> {
             v.extend(config_input(c));
             v
         }
-        Command::Calibrate { bag, config, .. } => {
-            vec![("the bag", bag.as_path()), ("--config", config.as_path())]
+        Command::Calibrate(o) => {
+            vec![
+                ("the bag", o.bag.as_path()),
+                ("--config", o.config.as_path()),
+            ]
         }
         Command::Node { .. } | Command::Simulate { .. } => vec![],
     }
@@ -317,22 +302,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 s["skipped"]["total_poses"]
             )?;
         }
-        Command::Calibrate {
-            bag,
-            config,
-            out,
-            from,
-            to,
-            plots,
-        } => {
-            let options = leg_dh::cli::calibrate::Options {
-                bag,
-                config,
-                out,
-                from,
-                to,
-                plots,
-            };
+        Command::Calibrate(options) => {
             leg_dh::cli::calibrate::run(&options, Stdout::new())?;
         }
         Command::Urdf { config, out } => {

@@ -26,25 +26,41 @@ const FIGURE: &str = "knee_translations.svg";
 /// The flexion range a sweep must cover for the curves to be worth applying.
 pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
 
+/// The arguments of `leg_dh calibrate`, parsed by the binary as they are declared here.
+#[derive(Debug, Clone, clap::Args)]
 pub struct Options {
+    /// A .mcap file or a rosbag2 directory with the tracking topics.
     pub bag: PathBuf,
+    /// ROS 2 parameter file with the CT calibration.
+    #[arg(long)]
     pub config: PathBuf,
+    /// The calibrated parameter file to write.
+    #[arg(long, short)]
     pub out: PathBuf,
-    /// Seconds from the bag's first pose.
+    /// Use poses from this many seconds after the bag's first one.
+    #[arg(long)]
     pub from: Option<f64>,
+    /// ... up to this many seconds after it.
+    #[arg(long)]
     pub to: Option<f64>,
+    /// Write the figure of the measured translations and the curves into DIR.
+    #[arg(long)]
     pub plots: Option<PathBuf>,
 }
 
 /// What was fitted, for the report and the tests.
 pub struct Calibration {
+    /// The input's settings with the fitted hip centre and knee curves in place.
     pub settings: Settings,
+    /// The SCoRE hip centre.
     pub hip: HipEstimate,
     /// The CT hip centre the input had (pelvis body frame).
     pub hip_ct: nalgebra::Vector3<f64>,
+    /// The knee curves, fitted with the SCoRE hip centre.
     pub knee: KneeEstimate,
     /// Flexion covered by the samples (rad).
     pub coverage: (f64, f64),
+    /// Samples the knee pass measured.
     pub samples: usize,
     /// What the knee pass skipped or refused (the hip pass sees the same poses), by reason.
     pub refused: Counts,
@@ -262,6 +278,8 @@ pub fn report(c: &Calibration) -> String {
     s
 }
 
+/// Calibrates from `o.bag` over `o.config` and writes the parameter file `o.out` (and
+/// the figure into `o.plots`), all or nothing; the report goes to `stdout`.
 pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calibration> {
     // Both outputs are judged before the work and put in place together after it
     // (src/cli/output.rs): a failed run writes neither.
