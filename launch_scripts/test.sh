@@ -26,6 +26,9 @@ echo "== cargo build --release"
 cargo build --release --bins
 echo "== cargo test --release"
 cargo test --release --all-targets
+echo "== doctests and cargo doc (no warnings)"
+cargo test --release --doc
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib
 disk
 echo "== vendor/rustdds: the unit test of each patch (they make participants: loopback only)"
 vendor/rustdds/test_patches.sh

@@ -10,7 +10,7 @@ use std::collections::HashSet;
 use std::path::Path;
 
 use leg_dh::bag::{read_topic, BagWriter, PoseStamped};
-use leg_dh::cli::calibrate::{run, Calibration, Options};
+use leg_dh::cli::calibrate::{run, Fit, Options};
 use leg_dh::model::{Joint, SlidingCurve};
 use leg_dh::params::LegConfig;
 use leg_dh::sim::{simulate, Preset, Session, SimOptions};
@@ -26,7 +26,7 @@ fn calibrate(
     out: &Path,
     from: Option<f64>,
     to: Option<f64>,
-) -> anyhow::Result<(Calibration, String)> {
+) -> anyhow::Result<(Fit, String)> {
     let options = Options {
         bag: bag.to_owned(),
         config: config.to_owned(),

@@ -71,8 +71,8 @@ fn a_mirrored_right_session_replays_as_the_same_left_leg_row_for_row() {
     ] {
         *v = m() * *v;
     }
-    let r = m() * c.model_frame_orientation.to_rotation_matrix().matrix() * m();
-    c.model_frame_orientation = UnitQuaternion::from_matrix(&r);
+    let r = m() * c.pelvis_body_from_w.to_rotation_matrix().matrix() * m();
+    c.pelvis_body_from_w = UnitQuaternion::from_matrix(&r);
 
     let mirror_all = |v: &[TimedPose]| v.iter().map(mirrored).collect::<Vec<_>>();
     let (lp, lf, lt) = (

@@ -1,7 +1,7 @@
 //! Angle extraction round-trips: known anatomical angles → rigid-body poses built here
 //! from plain rotations (not the model) → the measurement → the same angles to 1e-9.
 
-use leg_dh::measure::{Calibration, RigidPose};
+use leg_dh::measure::{CtLandmarks, RigidPose};
 use leg_dh::model::{Anatomical, Joint, Side, JOINT_COUNT};
 use leg_dh::params::LegConfig;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -100,9 +100,9 @@ fn build(truth: &Anatomical, side: Side, rng: &mut StdRng) -> Built {
         to_t(top_w) + r_w * tibia_w * random_vector(rng, 0.1),
     );
     let local = |r: &Matrix3<f64>, t: &Vector3<f64>, p: Vector3<f64>| r.transpose() * (p - t);
-    let calibration = Calibration {
+    let calibration = CtLandmarks {
         hip_center: local(&rp, &tp, hip),
-        model_frame_orientation: UnitQuaternion::from_matrix(&(rp.transpose() * r_w)),
+        pelvis_body_from_w: UnitQuaternion::from_matrix(&(rp.transpose() * r_w)),
         condyle_center: local(&rf, &tf, to_t(knee_w)),
         femur_ml_axis: rf.transpose() * r_w * lateral_f,
         tibia_top: local(&rt, &tt, to_t(top_w)),

@@ -174,7 +174,7 @@ fn calibration_agrees_with_the_tracked_poses() {
             *w = w.max(e.norm());
         }
         // W's axes and the lateral axes, to a fraction of a degree.
-        let w_axes = pelvis.rotation * c.model_frame_orientation;
+        let w_axes = pelvis.rotation * c.pelvis_body_from_w;
         worst[4] = worst[4].max(w_axes.angle_to(&s.truth.model_frame.rotation).to_degrees());
         let lateral = s.truth.model_frame.rotation * (s.truth.leg.femur * Vector3::x());
         let ml = femur.rotation * c.femur_ml_axis;
@@ -231,8 +231,8 @@ fn parameter_file_reads_back_as_the_session_config() {
     );
     assert!(
         read.calibration
-            .model_frame_orientation
-            .angle_to(&want.calibration.model_frame_orientation)
+            .pelvis_body_from_w
+            .angle_to(&want.calibration.pelvis_body_from_w)
             < 1e-12
     );
     assert_eq!(read.tracking, want.tracking);
@@ -455,7 +455,7 @@ fn default_sessions_are_bit_for_bit_the_reference() {
                 fnv(&mut hc, v.to_bits());
             }
         }
-        for v in k.model_frame_orientation.coords.iter() {
+        for v in k.pelvis_body_from_w.coords.iter() {
             fnv(&mut hc, v.to_bits());
         }
         assert_eq!((h, hc), (samples, config), "seed {seed}");

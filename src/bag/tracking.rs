@@ -5,6 +5,7 @@ use std::path::Path;
 use super::error::BagError;
 use super::read::read_topics;
 use crate::msgs::PoseStamped;
+use crate::params::TrackingConfig;
 
 /// The topics of the pelvis (RB1), femur (RB2) and tibia (RB3) rigid bodies.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -15,6 +16,24 @@ pub struct TrackingTopics {
     pub femur: String,
     /// The tibia body's (RB3) `PoseStamped` topic.
     pub tibia: String,
+}
+
+impl TrackingConfig {
+    /// The topics as a bag recorded in the root namespace names them.
+    pub fn bag_topics(&self) -> TrackingTopics {
+        let absolute = |t: &str| {
+            if t.starts_with('/') {
+                t.to_owned()
+            } else {
+                format!("/{t}")
+            }
+        };
+        TrackingTopics {
+            pelvis: absolute(&self.pelvis_topic),
+            femur: absolute(&self.femur_topic),
+            tibia: absolute(&self.tibia_topic),
+        }
+    }
 }
 
 /// One tracked pose as recorded.

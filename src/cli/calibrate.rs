@@ -49,7 +49,7 @@ pub struct Options {
 }
 
 /// What was fitted, for the report and the tests.
-pub struct Calibration {
+pub struct Fit {
     /// The input's settings with the fitted hip centre and knee curves in place.
     pub settings: Settings,
     /// The SCoRE hip centre.
@@ -100,7 +100,7 @@ fn rows(config: &LegConfig, streams: &TrackingStreams) -> anyhow::Result<replay:
 }
 
 /// Fits the patient's hip centre and knee curves from `streams`, over `base`.
-pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Calibration> {
+pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Fit> {
     let replay::Replay {
         rows: first,
         counts,
@@ -160,7 +160,7 @@ pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Calibra
     // Checked whole, as any parameter file: a fit the model cannot take is refused here.
     let settings = Settings::from_params(&settings.to_params())
         .map_err(|e| anyhow::anyhow!("the fitted parameters are not valid: {e}"))?;
-    Ok(Calibration {
+    Ok(Fit {
         settings,
         hip_ct: base.config.calibration.hip_center,
         hip,
@@ -203,7 +203,7 @@ fn refused_summary(c: &Counts) -> Vec<String> {
 }
 
 /// The comment heading the written file, and the table printed.
-pub fn report(c: &Calibration) -> String {
+pub fn report(c: &Fit) -> String {
     let mut s = String::new();
     let shift = c.hip.in_pelvis - c.hip_ct;
     let _ = writeln!(
@@ -280,7 +280,7 @@ pub fn report(c: &Calibration) -> String {
 
 /// Calibrates from `o.bag` over `o.config` and writes the parameter file `o.out` (and
 /// the figure into `o.plots`), all or nothing; the report goes to `stdout`.
-pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Calibration> {
+pub fn run(o: &Options, mut stdout: impl std::io::Write) -> anyhow::Result<Fit> {
     // Both outputs are judged before the work and put in place together after it
     // (src/cli/output.rs): a failed run writes neither.
     let inputs = [

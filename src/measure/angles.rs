@@ -85,11 +85,11 @@ mod tests {
     #[test]
     fn half_turn_about_the_bisector_gets_flexion_and_varus_but_not_the_twist() {
         let (flexion, varus, twist) = (60f64.to_radians(), 5f64.to_radians(), 10f64.to_radians());
-        let c_r_t = Rotation3::from_axis_angle(&Vector3::x_axis(), -flexion)
+        let femur_from_tibia = Rotation3::from_axis_angle(&Vector3::x_axis(), -flexion)
             * Rotation3::from_axis_angle(&Vector3::y_axis(), varus)
             * Rotation3::from_axis_angle(&Vector3::z_axis(), twist);
         let v_f = Vector3::z();
-        let v_t = c_r_t * Vector3::z();
+        let v_t = femur_from_tibia * Vector3::z();
         let t = v_f + v_t;
         let half_turn = 2.0 * t * t.transpose() / t.dot(&t) - Matrix3::identity();
         assert!((half_turn * v_f - v_t).norm() < 1e-12);
@@ -101,7 +101,7 @@ mod tests {
             "axial angle {}°",
             c.to_degrees()
         );
-        let (_, _, frames_twist) = xyz(c_r_t.matrix());
+        let (_, _, frames_twist) = xyz(femur_from_tibia.matrix());
         assert!((frames_twist - twist).abs() < 1e-12);
     }
 

@@ -3,7 +3,7 @@
 //! Pure computation, like `model/`: no I/O, no allocation per sample.
 
 pub mod angles;
-mod calibration;
+mod landmarks;
 pub mod pairing;
 pub mod pipeline;
 mod plausibility;
@@ -11,7 +11,7 @@ pub mod pose;
 mod sampler;
 pub mod uncertainty;
 
-pub use calibration::Calibration;
+pub use landmarks::CtLandmarks;
 pub use pairing::{Body, Paired, Pairer, SkipReason};
 pub use pipeline::{Measurement, Measurer, MeasurerError};
 pub use plausibility::{

@@ -6,12 +6,12 @@
 //! mirror (docs/model.md §1, §6). Reported points and error vectors are in the tracking
 //! frame, as the node's `ModelError` message carries them.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
 use super::angles::{segment_frame, xyz};
 use super::uncertainty::UncertaintyInputs;
 use super::uncertainty::{bound, UncertaintyBound};
-use super::Calibration;
+use super::CtLandmarks;
 use super::{MeasureError, RigidPose, SegmentLengths};
 use crate::model::coupling::CouplingError;
 use crate::model::{
@@ -65,9 +65,9 @@ pub struct Measurement {
 #[derive(Debug, Clone)]
 pub struct Measurer {
     leg: Leg,
-    calibration: Calibration,
+    calibration: CtLandmarks,
     /// W's axes in the pelvis body's frame, as a matrix.
-    pelvis_r_w: Matrix3<f64>,
+    pelvis_body_from_w: Matrix3<f64>,
     limits: JointLimits,
     coupling: KneeCoupling,
     bound: UncertaintyBound,
@@ -78,7 +78,7 @@ impl Measurer {
         side: Side,
         femur_length: f64,
         tibia_length: f64,
-        calibration: &Calibration,
+        calibration: &CtLandmarks,
         limits: &JointLimits,
         coupling: KneeCoupling,
         uncertainty: &UncertaintyInputs,
@@ -96,7 +96,7 @@ impl Measurer {
     /// The pipeline of a leg already built (the node builds one leg per parameter set).
     pub fn from_leg(
         leg: Leg,
-        calibration: &Calibration,
+        calibration: &CtLandmarks,
         limits: &JointLimits,
         coupling: KneeCoupling,
         uncertainty: &UncertaintyInputs,
@@ -105,8 +105,8 @@ impl Measurer {
         Self {
             leg,
             calibration: *calibration,
-            pelvis_r_w: calibration
-                .model_frame_orientation
+            pelvis_body_from_w: calibration
+                .pelvis_body_from_w
                 .to_rotation_matrix()
                 .into_inner(),
             limits: *limits,
@@ -115,8 +115,17 @@ impl Measurer {
         }
     }
 
+    /// W in the tracking frame: the pelvis body's pose composed with the calibration (the
+    /// hip centre and W's axes in the pelvis body's frame).
+    pub fn tracking_from_w(&self, pelvis: &RigidPose) -> IsometryMatrix3<f64> {
+        IsometryMatrix3::from_parts(
+            Translation3::from(pelvis.point(&self.calibration.hip_center)),
+            Rotation3::from_matrix_unchecked(pelvis.rotation * self.pelvis_body_from_w),
+        )
+    }
+
     /// The CT calibration in use.
-    pub fn calibration(&self) -> &Calibration {
+    pub fn calibration(&self) -> &CtLandmarks {
         &self.calibration
     }
 
@@ -181,26 +190,36 @@ impl Measurer {
         tibia: &RigidPose,
     ) -> Result<Measurement, MeasureError> {
         let c = &self.calibration;
-        let hip = pelvis.point(&c.hip_center);
-        let r_w = pelvis.rotation * self.pelvis_r_w;
-        let w_t = r_w.transpose();
-        let knee_t = femur.point(&c.condyle_center);
-        let top_t = tibia.point(&c.tibia_top);
-        let foot_t = tibia.point(&c.ankle_center);
+        let tracking_from_w = self.tracking_from_w(pelvis);
+        let w_from_tracking = tracking_from_w.inverse();
+        let knee_tracking = femur.point(&c.condyle_center);
+        let tibia_top_tracking = tibia.point(&c.tibia_top);
+        let foot_tracking = tibia.point(&c.ankle_center);
         // Everything in W.
-        let in_w = |p: Vector3<f64>| w_t * (p - hip);
-        let k = in_w(knee_t);
-        let p = in_w(top_t);
-        let f = in_w(foot_t);
-        let ml_f = w_t * femur.direction(&c.femur_ml_axis);
-        let ml_t = w_t * tibia.direction(&c.tibia_ml_axis);
+        let in_w = |p: Vector3<f64>| w_from_tracking.transform_point(&p.into()).coords;
+        let knee_w = in_w(knee_tracking);
+        let tibia_top_w = in_w(tibia_top_tracking);
+        let foot_w = in_w(foot_tracking);
+        let femur_ml_w = w_from_tracking.rotation * femur.direction(&c.femur_ml_axis);
+        let tibia_ml_w = w_from_tracking.rotation * tibia.direction(&c.tibia_ml_axis);
 
-        // The angles, by the right leg's formulas.
+        // The angles, by the right leg's formulas, from the segments' anatomical frames in W
+        // (docs/model.md §6).
         let right = |v: Vector3<f64>| self.leg.table().as_right(v);
-        let r_c = segment_frame("femur", &Vector3::zeros(), &right(k), &right(ml_f))?;
-        let r_t = segment_frame("tibia", &right(p), &right(f), &right(ml_t))?;
-        let (hip_flexion, hip_adduction, hip_rotation) = xyz(&r_c);
-        let (a, knee_varus, knee_rotation) = xyz(&(r_c.transpose() * r_t));
+        let w_from_femur = segment_frame(
+            "femur",
+            &Vector3::zeros(),
+            &right(knee_w),
+            &right(femur_ml_w),
+        )?;
+        let w_from_tibia = segment_frame(
+            "tibia",
+            &right(tibia_top_w),
+            &right(foot_w),
+            &right(tibia_ml_w),
+        )?;
+        let (hip_flexion, hip_adduction, hip_rotation) = xyz(&w_from_femur);
+        let (a, knee_varus, knee_rotation) = xyz(&(w_from_femur.transpose() * w_from_tibia));
         let knee_flexion = -a;
 
         let mut angles = Anatomical::STRAIGHT;
@@ -220,7 +239,7 @@ impl Measurer {
         // medial along z7, gap along z8. They are orthonormal, so the solve is a transpose.
         let axis = |i: usize| frames.frames[i].rotation.matrix().column(2).into_owned();
         let axes = Matrix3::from_columns(&[axis(5), axis(7), axis(8)]);
-        let t = axes.transpose() * (p - k);
+        let t = axes.transpose() * (tibia_top_w - knee_w);
         angles.set(Joint::KneeSliding, t.x);
         angles.set(Joint::KneeMedial, t.y);
         angles.set(Joint::KneeGap, t.z);
@@ -237,17 +256,17 @@ impl Measurer {
         }
 
         // To the tracking frame.
-        let point = |v: Vector3<f64>| hip + r_w * v;
-        let vector = |v: Vector3<f64>| r_w * v;
-        let knee_error = vector(knee_model - k);
-        let foot_error = vector(foot_model - f);
-        let foot_error_coupled = vector(foot_coupled - f);
+        let point = |v: Vector3<f64>| tracking_from_w.transform_point(&v.into()).coords;
+        let vector = |v: Vector3<f64>| tracking_from_w.rotation * v;
+        let knee_error = vector(knee_model - knee_w);
+        let foot_error = vector(foot_model - foot_w);
+        let foot_error_coupled = vector(foot_coupled - foot_w);
         let foot_error_coupled_norm = foot_error_coupled.norm();
         Ok(Measurement {
-            hip,
-            knee_measured: knee_t,
-            tibia_top_measured: top_t,
-            foot_measured: foot_t,
+            hip: tracking_from_w.translation.vector,
+            knee_measured: knee_tracking,
+            tibia_top_measured: tibia_top_tracking,
+            foot_measured: foot_tracking,
             angles,
             out_of_limits,
             knee_model: point(knee_model),
@@ -261,10 +280,32 @@ impl Measurer {
             foot_error_coupled,
             uncertainty_bound: self.bound.e_max,
             within_bound: foot_error_coupled_norm <= self.bound.e_max,
-            knee_measured_w: k,
-            foot_measured_w: f,
+            knee_measured_w: knee_w,
+            foot_measured_w: foot_w,
             knee_model_w: knee_model,
             foot_model_w: foot_model,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tracking_from_w_composes_the_pelvis_pose_and_the_calibration() {
+        let c = crate::params::LegConfig::builtin();
+        let m = c.measurer().unwrap();
+        let leg = c.leg().unwrap();
+        let foot = leg.foot_pose(&leg.table().straight());
+        // A pelvis body at (1, 2, 3), identity rotation and calibration: a translation.
+        let p = RigidPose::from_parts("pelvis", [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0]).unwrap();
+        let t = m.tracking_from_w(&p) * foot;
+        assert!((t.translation.vector - Vector3::new(1.0, 2.0, 3.0 - 0.825)).norm() < 1e-12);
+        // Turned a quarter about z: W's x (lateral) goes to the tracking frame's y.
+        let q = std::f64::consts::FRAC_1_SQRT_2;
+        let p = RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, q, q]).unwrap();
+        let x = m.tracking_from_w(&p).rotation * Vector3::x();
+        assert!((x - Vector3::y()).norm() < 1e-12, "{x}");
     }
 }

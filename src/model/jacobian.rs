@@ -95,7 +95,7 @@ impl Leg {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::leg::Side;
+    use crate::model::Side;
     use nalgebra::Matrix3;
     use proptest::prelude::*;
 

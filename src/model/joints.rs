@@ -9,8 +9,8 @@ use std::fmt;
 
 use super::dh::JointKind;
 
-/// Number of joint variables (the paper's "9-DOF" leg has 10 DH links).
-pub const JOINT_COUNT: usize = 10;
+use super::table::LegTable;
+pub use super::table::JOINT_COUNT;
 
 /// A canonical joint. The order of [`Joint::ALL`] is the DH order used everywhere.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -132,6 +132,30 @@ impl Anatomical {
     /// Sets the value of `joint` (rad or m).
     pub fn set(&mut self, joint: Joint, value: f64) {
         self.0[joint.index()] = value;
+    }
+}
+
+/// The anatomical ↔ DH mapping of a table (docs/model.md §4).
+impl LegTable {
+    /// `q = q0 + S ⊙ anat`.
+    #[inline]
+    pub fn to_dh(&self, anat: &Anatomical) -> DhVariables {
+        DhVariables(std::array::from_fn(|i| {
+            self.rows[i].q0 + self.rows[i].sign * anat.0[i]
+        }))
+    }
+
+    /// `anat = S ⊙ (q − q0)` (S is its own inverse).
+    #[inline]
+    pub fn to_anatomical(&self, q: &DhVariables) -> Anatomical {
+        Anatomical(std::array::from_fn(|i| {
+            self.rows[i].sign * (q.0[i] - self.rows[i].q0)
+        }))
+    }
+
+    /// The straight leg's DH vector q0.
+    pub fn straight(&self) -> DhVariables {
+        DhVariables(std::array::from_fn(|i| self.rows[i].q0))
     }
 }
 

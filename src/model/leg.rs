@@ -5,31 +5,10 @@
 use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
-use serde::{Deserialize, Serialize};
 
 use super::dh::DhLink;
 use super::joints::{Anatomical, DhVariables, JOINT_COUNT};
-use super::table::{LegTable, Segment};
-
-/// Which leg. A left leg is the mirror image of a right one through the sagittal plane.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Side {
-    /// The right leg, the table of `docs/model.md` §3.1.
-    Right,
-    /// The left leg, the mirrored table of `docs/model.md` §3.2.
-    Left,
-}
-
-impl Side {
-    /// `"right"` or `"left"`, as config files and messages spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Right => "right",
-            Side::Left => "left",
-        }
-    }
-}
+use super::table::{LegTable, Segment, Side};
 
 /// A DH frame of the chain: 0 (W) … 10 (the foot). Only in range by construction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,7 +98,7 @@ impl LegFrames {
 }
 
 /// The pose of W (hip centre, x lateral-right, y anterior, z superior) in the REP 103
-/// pelvis frame (x anterior, y left, z up): `T_hip_W = Rz(−π/2)`, the same for both
+/// pelvis frame (x anterior, y left, z up): `pelvis_from_w = Rz(−π/2)`, the same for both
 /// sides because W keeps its physical axes and the left leg is mirrored inside it.
 pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
     IsometryMatrix3::from_parts(

@@ -13,6 +13,6 @@ pub use coupling::{KneeCoupling, SlidingCurve};
 pub use dh::{DhLink, JointKind};
 pub use jacobian::Jacobian;
 pub use joints::{Anatomical, DhVariables, Joint, JOINT_COUNT, JOINT_NAMES};
-pub use leg::{pelvis_from_w, Frame, Leg, LegError, LegFrames, Side};
+pub use leg::{pelvis_from_w, Frame, Leg, LegError, LegFrames};
 pub use limits::{JointError, JointLimits, Limit, Procedure};
-pub use table::{LegTable, Row};
+pub use table::{LegTable, Row, Side};

@@ -12,10 +12,32 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 use super::dh::JointKind;
-use super::joints::{Anatomical, DhVariables, JOINT_COUNT};
-use super::leg::Side;
+
+/// Number of joint variables (the paper's "9-DOF" leg has 10 DH links).
+pub const JOINT_COUNT: usize = 10;
+
+/// Which leg. A left leg is the mirror image of a right one through the sagittal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// The right leg, the table of `docs/model.md` §3.1.
+    Right,
+    /// The left leg, the mirrored table of `docs/model.md` §3.2.
+    Left,
+}
+
+impl Side {
+    /// `"right"` or `"left"`, as config files and messages spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Right => "right",
+            Side::Left => "left",
+        }
+    }
+}
 
 /// The CT length a row's d is, if any (the femur for link 4, the tibia for link 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -387,27 +409,6 @@ impl LegTable {
         }
     }
 
-    /// `q = q0 + S ⊙ anat`.
-    #[inline]
-    pub fn to_dh(&self, anat: &Anatomical) -> DhVariables {
-        DhVariables(std::array::from_fn(|i| {
-            self.rows[i].q0 + self.rows[i].sign * anat.0[i]
-        }))
-    }
-
-    /// `anat = S ⊙ (q − q0)` (S is its own inverse).
-    #[inline]
-    pub fn to_anatomical(&self, q: &DhVariables) -> Anatomical {
-        Anatomical(std::array::from_fn(|i| {
-            self.rows[i].sign * (q.0[i] - self.rows[i].q0)
-        }))
-    }
-
-    /// The straight leg's DH vector q0.
-    pub fn straight(&self) -> DhVariables {
-        DhVariables(std::array::from_fn(|i| self.rows[i].q0))
-    }
-
     /// A vector in W of this side as the right leg's formulas see it: the identity for
     /// the right leg, the sagittal mirror (x → −x) for the left. The angle extraction
     /// (docs/model.md §6) is written for a right leg.
@@ -434,6 +435,7 @@ pub const fn names() -> [&'static str; JOINT_COUNT] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Anatomical;
 
     #[test]
     fn mirroring_twice_is_the_identity_and_keeps_names_and_limits() {

@@ -11,9 +11,8 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
+use nalgebra::IsometryMatrix3;
 
-use crate::measure::{Calibration, RigidPose};
 use crate::model::limits::validate;
 
 pub use super::motion_window::angle_between;
@@ -329,24 +328,11 @@ impl Rejection {
     }
 }
 
-/// W in the tracking frame: the pelvis body's pose composed with the calibration
-/// (hip centre and W's axes in the pelvis body's frame).
-pub fn tracking_from_w(pelvis: &RigidPose, calibration: &Calibration) -> IsometryMatrix3<f64> {
-    let r_cal = calibration
-        .model_frame_orientation
-        .to_rotation_matrix()
-        .into_inner();
-    IsometryMatrix3::from_parts(
-        Translation3::from(pelvis.point(&calibration.hip_center)),
-        Rotation3::from_matrix_unchecked(pelvis.rotation * r_cal),
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::pelvis_from_w;
-    use nalgebra::{Rotation3, Vector3};
+    use nalgebra::Rotation3;
     use std::time::Duration;
 
     /// L10: the foot is this far below the knee.
@@ -834,16 +820,5 @@ mod tests {
             "{moved}"
         );
         assert!((on.target.rotation.matrix() - off.target.rotation.matrix()).norm() < 1e-15);
-    }
-
-    #[test]
-    fn tracking_from_w_composes_the_pelvis_pose_and_the_calibration() {
-        let c = LegConfig::builtin();
-        let leg = c.leg().unwrap();
-        let foot = leg.foot_pose(&leg.table().straight());
-        // A pelvis body at (1, 2, 3), identity rotation and calibration: a translation.
-        let p = RigidPose::from_parts("pelvis", [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0]).unwrap();
-        let t = tracking_from_w(&p, &c.calibration) * foot;
-        assert!((t.translation.vector - Vector3::new(1.0, 2.0, 3.0 - 0.825)).norm() < 1e-12);
     }
 }

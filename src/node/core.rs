@@ -8,7 +8,7 @@ use std::time::Instant;
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 
 use super::command_clock::{CommandClock, Judged};
-use super::commands::{tracking_from_w, Accepted, CommandGate, Placement, Rejection};
+use super::commands::{Accepted, CommandGate, Placement, Rejection};
 use super::diagnostics::{self, CommandStats, SendChange, TrackingOutputs};
 use super::learning::Learner;
 use super::messages::{
@@ -187,7 +187,7 @@ impl Core {
                         got: frame.to_owned(),
                     });
                 }
-                tracking_from_w(pelvis, self.model.measurer.calibration())
+                self.model.measurer.tracking_from_w(pelvis)
             }
         };
         // The measured foot's position, and its orientation from the measured angles (the
@@ -354,8 +354,7 @@ impl Core {
     /// `<tracking frame> → pelvis` on /tf from a pelvis pose and the calibration, so a
     /// target in the tracker's frame can be related to the URDF whenever it can be made.
     fn pelvis_tf(&self, stamp_ns: i64, pelvis: &RigidPose, frame: &str) -> TFMessage {
-        let root =
-            tracking_from_w(pelvis, self.model.measurer.calibration()) * pelvis_from_w().inverse();
+        let root = self.model.measurer.tracking_from_w(pelvis) * pelvis_from_w().inverse();
         let mut t = self.transform(Time::from_nanos(stamp_ns), "", ROOT_LINK, &root);
         t.header.frame_id = frame.to_owned();
         TFMessage {

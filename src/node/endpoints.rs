@@ -5,7 +5,7 @@
 
 use std::cell::RefCell;
 use std::pin::pin;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use futures::StreamExt;
 use ros2_client::dds::rustdds::Topic;
@@ -13,17 +13,17 @@ use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability,
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
     rosout, Context, MessageTypeName, Name, Node, Publisher, Server, ServiceMapping,
-    ServiceTypeName, Subscription, WriteError,
+    ServiceTypeName, Subscription,
 };
-use serde::Serialize;
 
 use super::args::RosArgs;
-use super::diagnostics::{SendChange, SendStats};
+use super::diagnostics::SendStats;
+use super::error::{ros, NodeError};
 use super::messages::{
     DiagnosticArray, JointState, KneeCalibration, LegJointAngles, ModelError, PoseStamped,
     RosMessage, StringMsg, TFMessage, TriggerRequest, TriggerResponse,
 };
-use super::ros::NodeError;
+use super::publish::{logged, send};
 use super::target_writer::TargetWriter;
 use crate::params::{NodeId, Settings};
 
@@ -35,11 +35,6 @@ pub const COMMAND_DEPTH: usize = 1000;
 pub const TRACKING_DEPTH: usize = 100;
 /// Depth of the other outputs (diagnostics).
 pub const OUTPUT_DEPTH: usize = 10;
-
-/// A ros2-client error as a [`NodeError`] that says what was being made.
-pub fn ros<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
-    move |e| NodeError::Ros(format!("{what}: {e:?}"))
-}
 
 /// A participant that discovers by SPDP multicast but neither joins nor advertises the
 /// user-traffic multicast group: peers send it user data by unicast, and samples
@@ -210,51 +205,6 @@ impl Qos {
             measure: qos(true, false, TRACKING_DEPTH, WhenFull::Fail),
             output: qos(true, false, OUTPUT_DEPTH, WhenFull::Fail),
             latched: qos(true, true, 1, WhenFull::DEFAULT),
-        }
-    }
-}
-
-/// Publishes; `Err(why)` when DDS refused the sample (it is then dropped).
-pub fn send<M: Serialize>(p: &Publisher<M>, m: M) -> Result<(), String> {
-    p.publish(m).map_err(|e| match e {
-        WriteError::WouldBlock { .. } => {
-            "send window full: a reliable subscriber is not acknowledging".to_owned()
-        }
-        e => e.to_string(),
-    })
-}
-
-/// Counts the outcome and logs where a run of refused samples starts and ends (one line
-/// each, however long the run; the start on /rosout too). `true`: the output's state
-/// changed. `/diagnostics` itself logs to the node's log only (`node` None).
-pub fn logged(
-    node: Option<&Node>,
-    stats: &mut SendStats,
-    topic: &str,
-    r: Result<(), String>,
-) -> bool {
-    let change = stats.record(r.is_ok(), Instant::now());
-    log_change(node, topic, change, r.err().as_deref());
-    change.changed()
-}
-
-/// The log lines of a change in an output's state (see [`SendChange`]).
-pub fn log_change(node: Option<&Node>, topic: &str, change: SendChange, why: Option<&str>) {
-    match change {
-        SendChange::None => {}
-        SendChange::Recovered(n) => tracing::info!("{topic} sending again after {n} not sent"),
-        SendChange::StartedFailing => {
-            let why = why.unwrap_or("not sent");
-            tracing::warn!("{topic} not sent: {why} (counted on /diagnostics until it recovers)");
-            if let Some(node) = node {
-                rosout!(
-                    *node,
-                    ros2_client::ros2::LogLevel::Warn,
-                    "{} not sent: {}",
-                    topic,
-                    why
-                );
-            }
         }
     }
 }

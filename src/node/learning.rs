@@ -405,7 +405,7 @@ mod tests {
 
     /// The tibia body moved `by` (m) along the direction anterior to its shank: across the
     /// segment, so its implied length hardly changes.
-    fn across(t: &mut RigidPose, by: f64, c: &crate::measure::Calibration) {
+    fn across(t: &mut RigidPose, by: f64, c: &crate::measure::CtLandmarks) {
         let axis = t.point(&c.ankle_center) - t.point(&c.tibia_top);
         let anterior = axis.cross(&t.direction(&c.tibia_ml_axis)).normalize();
         t.position += by * anterior;

@@ -13,36 +13,14 @@ use super::args::RosArgs;
 use super::core::Core;
 use super::dds_watch::DdsWatch;
 use super::endpoints::{
-    self, another_node_named, farewell, new_context, ros, Endpoints, Inputs, Names, Services,
+    self, another_node_named, farewell, new_context, Endpoints, Inputs, Names, Services,
 };
+use super::error::{ros, NodeError};
 use super::io::{Command, Io, ParamRequest, Tick};
 use super::model::NodeModel;
 use super::param_gate::ParamGate;
 use crate::measure::Body;
-use crate::params::{self, NodeId, ParamError, Params, Settings};
-
-/// Why the node did not start, or ended.
-#[derive(Debug, thiserror::Error)]
-pub enum NodeError {
-    #[error(transparent)]
-    Args(#[from] super::args::ArgsError),
-    #[error(transparent)]
-    Params(#[from] ParamError),
-    #[error("topics collide: {0}")]
-    Collision(String),
-    #[error(transparent)]
-    ParamsFile(#[from] crate::params::ConfigError),
-    #[error("ROS_DOMAIN_ID '{0}' is not a domain id (0..=232)")]
-    DomainId(String),
-    #[error("ROS 2: {0}")]
-    Ros(String),
-    #[error(transparent)]
-    Build(#[from] super::model::BuildError),
-    #[error("{0}")]
-    DdsLost(String),
-    #[error("another node named {name} is running (DDS participant {participant}): two nodes of one name would each turn a command into a target and each apply a parameter set; stop it or give this one another name or namespace (-r __node:=NAME, -r __ns:=/NS)")]
-    Duplicate { name: String, participant: String },
-}
+use crate::params::{self, NodeId, Params, Settings};
 
 /// Runs `leg_dh node ARGS...` until SIGINT or SIGTERM.
 pub fn run(args: &[String]) -> Result<(), NodeError> {

@@ -12,9 +12,9 @@ use ros2_client::dds::rustdds::Topic;
 use ros2_client::qos::QosProfile;
 use ros2_client::{rosout, Node, Publisher};
 
-use super::endpoints::{ros, send};
+use super::error::{ros, NodeError};
 use super::messages::PoseStamped;
-use super::ros::NodeError;
+use super::publish::send;
 
 /// The foot-target writer.
 pub struct TargetWriter {

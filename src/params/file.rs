@@ -11,9 +11,12 @@ use std::path::Path;
 
 use serde_yaml_ng::{Mapping, Value as Yaml};
 
+use super::dump::params_file;
+use super::error::ParamError;
 use super::map::defaults;
+use super::patient::LegConfig;
 use super::schema::lookup;
-use super::settings::{ParamError, Params, Settings};
+use super::settings::{Params, Settings};
 use super::value::{Type, Value};
 
 /// The node's name and namespace, as remapped on the command line.
@@ -456,6 +459,35 @@ impl ConfigError {
                 None
             }
         }
+    }
+}
+
+/// The patient as parameter files carry it.
+impl LegConfig {
+    /// The default patient (right leg, L4 = 0.453 m, L10 = 0.372 m), from the schema.
+    pub fn builtin() -> Self {
+        Settings::defaults().config
+    }
+
+    /// A parameter file (the `leg_dh` section) over the defaults.
+    pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
+        Ok(load(&[text.to_owned()], &[], &NodeId::default())?.1.config)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Self::from_yaml_str(&read_params_file(path)?)
+    }
+
+    /// The whole configuration (and the node's defaults) as a parameter file, what
+    /// `simulate` writes next to a bag. Reading it back gives the same config.
+    pub fn to_params_yaml(&self) -> String {
+        let mut s = Settings::defaults();
+        s.config = self.clone();
+        params_file(
+            &s.to_params(),
+            NODE_NAME,
+            "leg_dh parameters (ROS 2 parameter file); SI units, REP 103.",
+        )
     }
 }
 

@@ -2,9 +2,10 @@
 //! place a map becomes settings: each value is checked by its [`Spec`](super::Spec)
 //! alone, then the whole is checked together (limits around the straight leg, knots).
 
+use super::error::ParamError;
 use super::patient::LegConfig;
 use super::schema::{lookup, procedure_spec, schema, DEFAULT_PROCEDURES, PROCEDURES};
-use super::settings::{NodeParams, ParamError, Params, Settings};
+use super::settings::{NodeParams, Params, Settings};
 use super::value::Value;
 use crate::model::{Joint, Procedure, JOINT_COUNT};
 

@@ -4,6 +4,7 @@
 //! declarations and its parameter services all go through here.
 
 mod dump;
+mod error;
 mod file;
 mod map;
 mod patient;
@@ -12,6 +13,7 @@ mod settings;
 mod value;
 
 pub use dump::{constraint, markdown_table, params_file, DEFAULTS_HEADER};
+pub use error::ParamError;
 pub use file::{
     file_entries, load, read_params_file, typed, ConfigError, NodeId, MAX_FILE_BYTES,
     MAX_FILE_DEPTH, NODE_NAME,
@@ -19,5 +21,5 @@ pub use file::{
 pub use map::{defaults, judge_request};
 pub use patient::{procedure_named, CouplingKnots, LegConfig, TrackingConfig};
 pub use schema::{lookup, schema, Kind, Layer, Spec, Text};
-pub use settings::{MotionLimits, NodeParams, ParamError, Params, Settings, Topics};
+pub use settings::{MotionLimits, NodeParams, Params, Settings, Topics};
 pub use value::{Type, Value};

@@ -5,16 +5,12 @@
 //! parameter (dotted, as `ros2 param` shows it) and the reason.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use super::dump::params_file;
-use super::file::{load, read_params_file, ConfigError, NodeId, NODE_NAME};
-use super::settings::{ParamError, Settings};
-use crate::bag::TrackingTopics;
+use super::error::ParamError;
 use crate::measure::uncertainty::UncertaintyInputs;
-use crate::measure::{Calibration, Measurer, MeasurerError, Plausibility};
+use crate::measure::{CtLandmarks, Measurer, MeasurerError, Plausibility};
 use crate::model::{
     Joint, JointLimits, KneeCoupling, Leg, LegError, Limit, Procedure, Side, JOINT_COUNT,
 };
@@ -30,7 +26,7 @@ pub struct LegConfig {
     pub procedures: BTreeMap<String, Procedure>,
     /// The procedure used when a command names none.
     pub procedure: String,
-    pub calibration: Calibration,
+    pub calibration: CtLandmarks,
     pub uncertainty: UncertaintyInputs,
     pub coupling: CouplingKnots,
     pub tracking: TrackingConfig,
@@ -70,22 +66,6 @@ impl TrackingConfig {
             max_length_mismatch: self.max_length_mismatch,
         }
     }
-
-    /// The topics as a bag recorded in the root namespace names them.
-    pub fn bag_topics(&self) -> TrackingTopics {
-        let absolute = |t: &str| {
-            if t.starts_with('/') {
-                t.to_owned()
-            } else {
-                format!("/{t}")
-            }
-        };
-        TrackingTopics {
-            pelvis: absolute(&self.pelvis_topic),
-            femur: absolute(&self.femur_topic),
-            tibia: absolute(&self.tibia_topic),
-        }
-    }
 }
 
 fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ParamError {
@@ -108,11 +88,6 @@ pub fn procedure_named<'a>(
 }
 
 impl LegConfig {
-    /// The default patient (right leg, L4 = 0.453 m, L10 = 0.372 m), from the schema.
-    pub fn builtin() -> Self {
-        Settings::defaults().config
-    }
-
     /// Every slot unset: only a start for [`Settings::from_params`], which fills all.
     pub(crate) fn blank() -> Self {
         let nan3 = Vector3::repeat(f64::NAN);
@@ -128,9 +103,9 @@ impl LegConfig {
             ),
             procedures: BTreeMap::new(),
             procedure: String::new(),
-            calibration: Calibration {
+            calibration: CtLandmarks {
                 hip_center: nan3,
-                model_frame_orientation: UnitQuaternion::identity(),
+                pelvis_body_from_w: UnitQuaternion::identity(),
                 condyle_center: nan3,
                 femur_ml_axis: nan3,
                 tibia_top: nan3,
@@ -158,27 +133,6 @@ impl LegConfig {
                 max_length_mismatch: f64::NAN,
             },
         }
-    }
-
-    /// A parameter file (the `leg_dh` section) over the defaults.
-    pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
-        Ok(load(&[text.to_owned()], &[], &NodeId::default())?.1.config)
-    }
-
-    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
-        Self::from_yaml_str(&read_params_file(path)?)
-    }
-
-    /// The whole configuration (and the node's defaults) as a parameter file, what
-    /// `simulate` writes next to a bag. Reading it back gives the same config.
-    pub fn to_params_yaml(&self) -> String {
-        let mut s = Settings::defaults();
-        s.config = self.clone();
-        params_file(
-            &s.to_params(),
-            NODE_NAME,
-            "leg_dh parameters (ROS 2 parameter file); SI units, REP 103.",
-        )
     }
 
     /// The leg this configuration describes.
@@ -308,7 +262,7 @@ mod tests {
         c.femur_length = 0.4531;
         c.side = Side::Left;
         c.calibration.condyle_center = Vector3::new(0.01, -0.02, -0.45);
-        c.calibration.model_frame_orientation = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
+        c.calibration.pelvis_body_from_w = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
         c.coupling.sliding_knots = vec![0.0, 0.01, 0.02];
         let text = c.to_params_yaml();
         let back = LegConfig::from_yaml_str(&text).unwrap();
@@ -324,8 +278,8 @@ mod tests {
         );
         let angle = back
             .calibration
-            .model_frame_orientation
-            .angle_to(&c.calibration.model_frame_orientation);
+            .pelvis_body_from_w
+            .angle_to(&c.calibration.pelvis_body_from_w);
         assert!(angle < 1e-12);
     }
 

@@ -137,7 +137,7 @@ impl Spec {
             Access::Doubles(g, _) => Value::Doubles(g(s)),
             Access::Side => Value::String(s.config.side.name().to_owned()),
             Access::Orientation => {
-                let q = s.config.calibration.model_frame_orientation.quaternion();
+                let q = s.config.calibration.pelvis_body_from_w.quaternion();
                 Value::Doubles(vec![q.i, q.j, q.k, q.w])
             }
             Access::Limit(j, upper) => {
@@ -175,7 +175,7 @@ impl Spec {
                         "must be a unit quaternion [qx, qy, qz, qw], its norm is {n}"
                     ));
                 }
-                s.config.calibration.model_frame_orientation = UnitQuaternion::from_quaternion(q);
+                s.config.calibration.pelvis_body_from_w = UnitQuaternion::from_quaternion(q);
             }
             (Access::Limit(j, upper), Value::Double(x)) => {
                 let l = &mut s.config.limits.0[j.index()];

@@ -9,31 +9,6 @@ use super::value::Value;
 /// The flat parameter map: dotted names → values, as the parameter services see it.
 pub type Params = BTreeMap<String, Value>;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamError {
-    #[error("{key}: {reason}")]
-    Invalid { key: String, reason: String },
-    #[error("malformed parameter file: {0}")]
-    Malformed(String),
-}
-
-impl ParamError {
-    pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
-        ParamError::Invalid {
-            key: key.into(),
-            reason: reason.into(),
-        }
-    }
-
-    /// The offending parameter, when the error is about one.
-    pub fn key(&self) -> Option<&str> {
-        match self {
-            ParamError::Invalid { key, .. } => Some(key),
-            ParamError::Malformed(_) => None,
-        }
-    }
-}
-
 /// Topic names of the node's own endpoints (tracking topics live in `tracking.*`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Topics {

@@ -32,7 +32,7 @@ use std::str::FromStr;
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bag::{BagError, BagWriter, Header, JointState, PointStamped, PoseStamped};
-use crate::measure::Calibration;
+use crate::measure::CtLandmarks;
 use crate::model::JOINT_NAMES;
 use crate::msgs::Point;
 use crate::params::LegConfig;
@@ -688,9 +688,9 @@ fn calibrated_config(o: &SimOptions, offsets: &[Frame; 3], rng: &mut Random) -> 
     let mut c = LegConfig::builtin();
     c.femur_length = o.femur_length + CT_LENGTH_ERROR;
     c.tibia_length = o.tibia_length + CT_LENGTH_ERROR;
-    c.calibration = Calibration {
+    c.calibration = CtLandmarks {
         hip_center,
-        model_frame_orientation: canonical(UnitQuaternion::from_rotation_matrix(&model_frame)),
+        pelvis_body_from_w: canonical(UnitQuaternion::from_rotation_matrix(&model_frame)),
         condyle_center,
         femur_ml_axis,
         tibia_top,

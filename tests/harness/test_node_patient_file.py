@@ -101,7 +101,9 @@ def patient(tmp_path_factory, node_bin):
 
 
 def test_the_node_serves_and_uses_the_calibrated_patient_file(harness, node_factory, patient):
-    node = node_factory(patient["file"])
+    # Every sample must be measured: a player that stalls past the 50 ms default on a busy
+    # machine would make some stale, so the timeout is widened as in test_bag_replay.py.
+    node = node_factory(patient["file"], extra_args=("-p", "tracking_timeout:=1.0"))
     harness.handshake(inputs=("pelvis", "femur", "tibia"), outputs=("model_error",))
 
     # (a) the parameters are the file's
@@ -109,7 +111,7 @@ def test_the_node_serves_and_uses_the_calibrated_patient_file(harness, node_fact
     ct = file_params(patient["ct"])
     unchanged = [n for n in CALIBRATED if same(want[n], ct[n])]
     assert not unchanged, f"calibrate left {unchanged} at the CT file's values"
-    names = sorted(n for n in want if n != "use_sim_time")
+    names = sorted(n for n in want if n not in ("use_sim_time", "tracking_timeout"))
     got = dict(zip(names, lh.get_params(lh.param_client(harness), names)))
     differ = {n: (want[n], got[n]) for n in names if not same(want[n], got[n])}
     assert not differ, f"GetParameters differs from {patient['file'].name}: {differ}"

@@ -5,10 +5,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 /// CT calibration of the three rigid bodies; every point in its own body's frame (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Calibration {
+pub struct CtLandmarks {
     pub hip_center: Vector3<f64>,
     /// W's axes expressed in the pelvis body's frame.
-    pub model_frame_orientation: UnitQuaternion<f64>,
+    pub pelvis_body_from_w: UnitQuaternion<f64>,
     pub condyle_center: Vector3<f64>,
     /// Femoral medio-lateral axis, pointing lateral (unit).
     pub femur_ml_axis: Vector3<f64>,
