@@ -192,11 +192,13 @@ impl Measurer {
         let c = &self.calibration;
         let tracking_from_w = self.tracking_from_w(pelvis);
         let w_from_tracking = tracking_from_w.inverse();
+        let hip_tracking = tracking_from_w.translation.vector;
         let knee_tracking = femur.point(&c.condyle_center);
         let tibia_top_tracking = tibia.point(&c.tibia_top);
         let foot_tracking = tibia.point(&c.ankle_center);
         // Everything in W.
-        let in_w = |p: Vector3<f64>| w_from_tracking.transform_point(&p.into()).coords;
+        // Relative to the hip first, then turned: a point near the hip keeps its digits.
+        let in_w = |p: Vector3<f64>| w_from_tracking.rotation * (p - hip_tracking);
         let knee_w = in_w(knee_tracking);
         let tibia_top_w = in_w(tibia_top_tracking);
         let foot_w = in_w(foot_tracking);
@@ -263,7 +265,7 @@ impl Measurer {
         let foot_error_coupled = vector(foot_coupled - foot_w);
         let foot_error_coupled_norm = foot_error_coupled.norm();
         Ok(Measurement {
-            hip: tracking_from_w.translation.vector,
+            hip: hip_tracking,
             knee_measured: knee_tracking,
             tibia_top_measured: tibia_top_tracking,
             foot_measured: foot_tracking,
