@@ -26,10 +26,13 @@ pub const ROOT_LINK: &str = "pelvis";
 const BONE: &str = "bone";
 const ZERO_INERTIAL: &str = "\n    <inertial>\n      <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n      <mass value=\"0\"/>\n      <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/>\n    </inertial>";
 
+/// Why the URDF could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
+    /// The leg (side, segment lengths) is invalid.
     #[error("invalid leg: {0}")]
     Leg(#[from] crate::model::LegError),
+    /// urdf-rs could not serialise the robot.
     #[error("URDF serialisation failed: {0}")]
     Write(String),
 }
@@ -106,19 +109,26 @@ fn shaft(tip: Vector3<f64>, radius: f64) -> Visual {
 /// How a URDF joint moves its child link relative to the joint origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
+    /// No motion: the joint of a marker frame (`knee`, `tibia_top`, `foot`).
     Fixed,
     /// A rotation about the joint's z axis by `axis_sign` times the anatomical value of
     /// `joint` (the URDF axis is `0 0 axis_sign`).
     Revolute {
+        /// The canonical joint whose anatomical value drives the rotation.
         joint: Joint,
+        /// +1 or −1: the DH sign S of the joint (docs/model.md §4).
         axis_sign: f64,
+        /// The joint's limit (rad), written into the URDF.
         limit: Limit,
     },
     /// A translation along the joint's z axis by `axis_sign` times the anatomical value
     /// of `joint`.
     Prismatic {
+        /// The canonical joint whose anatomical value drives the translation.
         joint: Joint,
+        /// +1 or −1: the DH sign S of the joint (docs/model.md §4).
         axis_sign: f64,
+        /// The joint's limit (m), written into the URDF.
         limit: Limit,
     },
 }
@@ -136,10 +146,15 @@ impl Motion {
 /// One URDF joint: the child link's pose in the parent link is `origin · motion(value)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UrdfJoint {
+    /// The URDF joint name (the canonical joint name for a moving joint).
     pub name: &'static str,
+    /// The parent link.
     pub parent: &'static str,
+    /// The child link.
     pub child: &'static str,
+    /// The fixed pose of the joint frame in the parent link (m, rad).
     pub origin: IsometryMatrix3<f64>,
+    /// How the child moves relative to the joint frame.
     pub motion: Motion,
 }
 
@@ -250,6 +265,7 @@ impl LinkTree {
         }
     }
 
+    /// Which leg the tree is of.
     pub fn side(&self) -> Side {
         self.side
     }

@@ -26,20 +26,30 @@ pub use sampler::{
 /// Why a sample produced no measurement. Never a number in disguise.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MeasureError {
+    /// A position or orientation component is NaN or infinite.
     #[error("{body}: {field} is not finite")]
     NotFinite {
+        /// The body whose pose it is (`pelvis`, `femur`, `tibia`).
         body: &'static str,
+        /// The offending field (`position`, `orientation`).
         field: &'static str,
     },
+    /// The orientation quaternion is not of unit norm within the tolerance.
     #[error("{body}: orientation quaternion has norm {norm}, not 1 (tolerance {tolerance})")]
     NonUnitQuaternion {
+        /// The body whose pose it is.
         body: &'static str,
+        /// The quaternion's norm.
         norm: f64,
+        /// The accepted distance of the norm from 1 ([`pose::QUATERNION_TOLERANCE`]).
         tolerance: f64,
     },
+    /// The points of a segment do not span a frame (coincident points, parallel axes).
     #[error("{segment}: degenerate geometry: {reason}")]
     Degenerate {
+        /// The segment (`femur`, `tibia`).
         segment: &'static str,
+        /// What is degenerate, in words.
         reason: String,
     },
 }

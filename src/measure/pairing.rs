@@ -5,16 +5,22 @@
 
 use std::collections::VecDeque;
 
+/// One of the three tracked rigid bodies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Body {
+    /// The rigid body fixed to the pelvis.
     Pelvis,
+    /// The rigid body fixed to the femur.
     Femur,
+    /// The rigid body fixed to the tibia.
     Tibia,
 }
 
 impl Body {
+    /// The three bodies, in the order of [`Paired::items`].
     pub const ALL: [Body; 3] = [Body::Pelvis, Body::Femur, Body::Tibia];
 
+    /// The body's lower-case name, as in messages, logs and parameter names.
     pub fn name(self) -> &'static str {
         match self {
             Body::Pelvis => "pelvis",
@@ -50,7 +56,9 @@ pub enum SkipReason {
 /// Three items with (nearly) the same stamp; `stamp_ns` is the pelvis stamp.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Paired<T> {
+    /// The pelvis item's header stamp (ns).
     pub stamp_ns: i64,
+    /// Pelvis, femur and tibia items, in [`Body::ALL`] order.
     pub items: [T; 3],
 }
 

@@ -18,10 +18,13 @@ use crate::model::{
     Anatomical, Joint, JointLimits, KneeCoupling, Leg, LegError, Side, JOINT_COUNT,
 };
 
+/// Why a [`Measurer`] could not be built from its parameters.
 #[derive(Debug, thiserror::Error)]
 pub enum MeasurerError {
+    /// The leg (side, segment lengths) is invalid.
     #[error(transparent)]
     Leg(#[from] LegError),
+    /// The knee coupling curves are invalid.
     #[error("coupling: {0}")]
     Coupling(#[from] CouplingError),
 }
@@ -30,33 +33,48 @@ pub enum MeasurerError {
 /// frame (m); `*_w` fields in W for workspace plots; angles anatomical (rad, m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
+    /// Hip-joint centre (m, tracking frame).
     pub hip: Vector3<f64>,
+    /// Measured knee point, the femoral condyle centre (m, tracking frame).
     pub knee_measured: Vector3<f64>,
+    /// Measured top of the tibia (m, tracking frame).
     pub tibia_top_measured: Vector3<f64>,
+    /// Measured foot point, the ankle centre (m, tracking frame).
     pub foot_measured: Vector3<f64>,
     /// Measured joint vector. `body_align` is 0 by construction: W's origin is the
     /// measured hip centre.
     pub angles: Anatomical,
     /// Measured values outside their configured limit: reported and flagged, not dropped.
     pub out_of_limits: [bool; JOINT_COUNT],
+    /// The model's knee on the measured angles (m, tracking frame).
     pub knee_model: Vector3<f64>,
     /// The paper's model: measured hip and knee angles, knee translations zero.
     pub foot_model: Vector3<f64>,
     /// The coupled model: the knee translations from the coupling curves of knee_flexion.
     pub foot_model_coupled: Vector3<f64>,
+    /// `knee_model − knee_measured` (m, tracking frame).
     pub knee_error: Vector3<f64>,
+    /// `foot_model − foot_measured` (m, tracking frame): the paper's model error.
     pub foot_error: Vector3<f64>,
+    /// `foot_model_coupled − foot_measured` (m, tracking frame).
     pub foot_error_coupled: Vector3<f64>,
+    /// Norm of `knee_error` (m).
     pub knee_error_norm: f64,
+    /// Norm of `foot_error` (m).
     pub foot_error_norm: f64,
+    /// Norm of `foot_error_coupled` (m), the figure judged against the bound.
     pub foot_error_coupled_norm: f64,
     /// e_max of the paper (m).
     pub uncertainty_bound: f64,
     /// The coupled model's foot error is within e_max.
     pub within_bound: bool,
+    /// Measured knee point in W (m).
     pub knee_measured_w: Vector3<f64>,
+    /// Measured foot point in W (m).
     pub foot_measured_w: Vector3<f64>,
+    /// The model's knee in W (m).
     pub knee_model_w: Vector3<f64>,
+    /// The paper's model foot in W (m).
     pub foot_model_w: Vector3<f64>,
 }
 
@@ -74,6 +92,8 @@ pub struct Measurer {
 }
 
 impl Measurer {
+    /// The pipeline of a new leg of `side` with the CT femur and tibia lengths (m); fails if
+    /// the leg is invalid.
     pub fn new(
         side: Side,
         femur_length: f64,
@@ -125,10 +145,12 @@ impl Measurer {
         &self.limits
     }
 
+    /// The paper's uncertainty bound for this patient (docs/model.md §8).
     pub fn bound(&self) -> UncertaintyBound {
         self.bound
     }
 
+    /// The knee coupling curves the coupled model uses.
     pub fn coupling(&self) -> &KneeCoupling {
         &self.coupling
     }

@@ -56,16 +56,24 @@ impl Plausibility {
 /// The segment lengths one sample's bodies imply, and the configured ones (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentLengths {
+    /// Femur length the bodies imply: hip centre to condyle centre (m).
     pub femur: f64,
+    /// Tibia length the bodies imply: condyle centre to ankle centre (m).
     pub tibia: f64,
+    /// Configured femur length, `patient.femur_length` (m).
     pub femur_configured: f64,
+    /// Configured tibia length, `patient.tibia_length` (m).
     pub tibia_configured: f64,
 }
 
+/// A segment length the bodies imply that differs too much from the configured one (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LengthMismatch {
+    /// The length the bodies imply (m).
     pub implied: f64,
+    /// The configured length (m).
     pub configured: f64,
+    /// The largest difference allowed, `tracking.max_length_mismatch` (m).
     pub limit: f64,
 }
 
@@ -78,6 +86,7 @@ pub enum Implausible {
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
     )]
+    /// The femur length the bodies imply does not match `patient.femur_length`.
     FemurLength(LengthMismatch),
     #[error(
         "tibia length {:.1} mm (condyle centre to ankle centre) differs from patient.tibia_length \
@@ -85,6 +94,7 @@ pub enum Implausible {
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
     )]
+    /// The tibia length the bodies imply does not match `patient.tibia_length`.
     TibiaLength(LengthMismatch),
 }
 

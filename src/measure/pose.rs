@@ -11,7 +11,9 @@ pub const QUATERNION_TOLERANCE: f64 = 1e-3;
 /// Pose of a rigid body in the tracking frame, rotation as a matrix for the arithmetic.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidPose {
+    /// Orientation of the body in the tracking frame (proper rotation matrix).
     pub rotation: Matrix3<f64>,
+    /// Position of the body's origin in the tracking frame (m).
     pub position: Vector3<f64>,
 }
 

@@ -46,11 +46,15 @@ pub const CLOCK_STEP_CONFIRM: u32 = 3;
 /// sample (`tag`: an arrival time, a log time).
 #[derive(Debug, Clone)]
 pub struct TrackedPose<T> {
+    /// Header stamp (ns).
     pub stamp_ns: i64,
+    /// Header `frame_id`: the tracking frame the pose is in.
     pub frame_id: String,
+    /// Position in the tracking frame (m).
     pub position: [f64; 3],
     /// x, y, z, w as in the message (not normalised).
     pub orientation: [f64; 4],
+    /// The caller's data, returned with the sample.
     pub tag: T,
 }
 
@@ -61,17 +65,22 @@ pub struct Sample<T> {
     pub stamp_ns: i64,
     /// The tracking frame the three bodies share.
     pub frame_id: String,
+    /// The pelvis pose.
     pub pelvis: RigidPose,
+    /// The femur pose.
     pub femur: RigidPose,
+    /// The tibia pose.
     pub tibia: RigidPose,
     /// The tags of the pelvis, femur and tibia poses.
     pub tags: [T; 3],
+    /// What the pipeline computed from the three poses.
     pub measurement: Measurement,
 }
 
 /// What became of one paired sample.
 #[derive(Debug, Clone)]
 pub enum Outcome<T> {
+    /// Measured: the sample and its measurement.
     Measured(Box<Sample<T>>),
     /// Refused by validation, the frame check or the measurement; the reason names what.
     Invalid(String),
@@ -81,6 +90,8 @@ pub enum Outcome<T> {
     Filtered,
 }
 
+/// The pipeline of tracked poses to measured samples: screening, pairing, the frame check,
+/// plausibility and measurement. `T` is the caller's tag carried with each pose.
 #[derive(Debug)]
 pub struct Sampler<T> {
     tolerance_s: f64,
@@ -98,6 +109,8 @@ fn pairer<T>(tolerance_s: f64) -> Pairer<T> {
 }
 
 impl<T: Clone> Sampler<T> {
+    /// An empty sampler pairing poses whose stamps lie within `pairing_tolerance_s` (s) and
+    /// judging them by `rules`.
     pub fn new(pairing_tolerance_s: f64, rules: Plausibility) -> Self {
         Self {
             tolerance_s: pairing_tolerance_s,
@@ -109,6 +122,7 @@ impl<T: Clone> Sampler<T> {
         }
     }
 
+    /// The pairing tolerance (s).
     pub fn tolerance(&self) -> f64 {
         self.tolerance_s
     }
@@ -135,6 +149,7 @@ impl<T: Clone> Sampler<T> {
         self.behind[b] = (0, 0);
     }
 
+    /// Poses queued for pairing, all bodies.
     pub fn pending(&self) -> usize {
         self.pairer.pending()
     }
@@ -161,6 +176,7 @@ impl<T: Clone> Sampler<T> {
         }
     }
 
+    /// Drops queued poses stamped before `stamp_ns`, each counted in `skipped` as unpaired.
     pub fn drop_older_than(&mut self, stamp_ns: i64, skipped: &mut Vec<SkipReason>) {
         self.pairer.drop_older_than(stamp_ns, skipped);
     }

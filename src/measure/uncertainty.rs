@@ -12,16 +12,24 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 /// Inputs of the paper's uncertainty bound (docs/model.md §8), SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncertaintyInputs {
+    /// φ: angular error of the mechanical axes (rad).
     pub phi: f64,
+    /// k_c: CT point error (m).
     pub k_c: f64,
+    /// k_xz: knee x–z translation error (m).
     pub k_xz: f64,
+    /// k_ts,max: maximum tibial sliding (m).
     pub k_ts_max: f64,
 }
 
+/// The paper's bound on the model foot error and its two terms (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncertaintyBound {
+    /// τ1: the hip error seen at the knee (m).
     pub tau1: f64,
+    /// τ2: the knee error seen at the foot (m).
     pub tau2: f64,
+    /// e_max = τ1 + τ2 − k_ts,max: the maximum foot error (m).
     pub e_max: f64,
 }
 

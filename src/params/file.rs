@@ -21,6 +21,7 @@ use super::value::{Type, Value};
 pub struct NodeId {
     /// `/` or `/a/b`.
     pub namespace: String,
+    /// The node's name, without namespace.
     pub name: String,
 }
 
@@ -37,6 +38,7 @@ impl Default for NodeId {
 }
 
 impl NodeId {
+    /// The fully qualified node name: `/name` or `/a/b/name`.
     pub fn fully_qualified(&self) -> String {
         if self.namespace == "/" {
             format!("/{}", self.name)
@@ -64,8 +66,8 @@ impl NodeId {
 const MAX_DEPTH: usize = 16;
 
 /// The deepest `{`/`[` nesting a parameter file can need: the top-level mapping, the
-/// node's, `ros__parameters`' (level 0 of [`MAX_DEPTH`]) and its 16 levels below, and a
-/// list value. Checked by a scan before the YAML parser runs, because the parser's time
+/// node's, `ros__parameters`' (level 0) and the sixteen levels below it, and a list
+/// value. Checked by a scan before the YAML parser runs, because the parser's time
 /// grows with the square of the flow nesting (a 680 KB file of nested `{a: ` took over
 /// two minutes before failing).
 pub const MAX_FILE_DEPTH: usize = MAX_DEPTH + 4;
@@ -403,20 +405,37 @@ pub fn load(
     Ok((map, settings))
 }
 
+/// Why a parameter file, or the settings it makes, could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
+    /// The file could not be read.
     #[error("cannot read config file {path}: {source}")]
     Io {
+        /// The file, as given.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
     #[error(
         "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
          is every parameter, about 10 KB) is far smaller, so this is not one"
     )]
-    TooLarge { path: String, limit: usize },
+    /// The file is larger than [`MAX_FILE_BYTES`].
+    TooLarge {
+        /// The file, as given.
+        path: String,
+        /// [`MAX_FILE_BYTES`].
+        limit: usize,
+    },
+    /// The file is not UTF-8 text.
     #[error("config file {path} is not UTF-8 text (invalid byte at offset {offset})")]
-    NotUtf8 { path: String, offset: usize },
+    NotUtf8 {
+        /// The file, as given.
+        path: String,
+        /// Byte offset of the first invalid byte.
+        offset: usize,
+    },
+    /// A parameter in the text is malformed or invalid.
     #[error(transparent)]
     Param(#[from] ParamError),
 }

@@ -23,16 +23,25 @@ use crate::model::{
 /// [`LegConfig::from_yaml_str`], [`LegConfig::from_file`] or [`Settings`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegConfig {
+    /// Which leg: right, or the mirror-image left (docs/model.md §1).
     pub side: Side,
+    /// Femur length L4 from the CT: hip centre to the centre of the femoral condyles (m).
     pub femur_length: f64,
+    /// Tibia length L10 from the CT: top of the tibia to the ankle centre (m).
     pub tibia_length: f64,
+    /// Joint limits, per joint (rad for revolute joints, m for prismatic ones).
     pub limits: JointLimits,
+    /// The configured procedures, by name: which joints each one moves.
     pub procedures: BTreeMap<String, Procedure>,
     /// The procedure used when a command names none.
     pub procedure: String,
+    /// The CT calibration of the three tracked rigid bodies.
     pub calibration: Calibration,
+    /// The inputs of the paper's uncertainty bound.
     pub uncertainty: UncertaintyInputs,
+    /// The knee coupling curves' knots.
     pub coupling: CouplingKnots,
+    /// Where tracking arrives and how it is paired and judged.
     pub tracking: TrackingConfig,
 }
 
@@ -40,9 +49,13 @@ pub struct LegConfig {
 /// (rad → m), one flexion grid for the three.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CouplingKnots {
+    /// Knee flexion at the knots, strictly increasing (rad).
     pub flexion_knots: Vec<f64>,
+    /// Knee sliding (anterior tibial translation) at the flexion knots (m).
     pub sliding_knots: Vec<f64>,
+    /// Medial tibial translation at the flexion knots (m).
     pub medial_knots: Vec<f64>,
+    /// Knee distraction (gap) at the flexion knots (m).
     pub gap_knots: Vec<f64>,
 }
 
@@ -51,7 +64,9 @@ pub struct CouplingKnots {
 pub struct TrackingConfig {
     /// Topic names, relative (to the node's namespace) or absolute.
     pub pelvis_topic: String,
+    /// Femur rigid body's topic (`geometry_msgs/msg/PoseStamped`).
     pub femur_topic: String,
+    /// Tibia rigid body's topic (`geometry_msgs/msg/PoseStamped`).
     pub tibia_topic: String,
     /// Largest stamp difference (s) between the three bodies of one sample.
     pub pairing_tolerance: f64,
@@ -165,6 +180,7 @@ impl LegConfig {
         Ok(load(&[text.to_owned()], &[], &NodeId::default())?.1.config)
     }
 
+    /// A parameter file read from `path` (the `leg_dh` section) over the defaults.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         Self::from_yaml_str(&read_params_file(path)?)
     }

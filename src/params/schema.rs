@@ -25,6 +25,7 @@ pub enum Layer {
 }
 
 impl Layer {
+    /// The layer's lower-case name, as dumps and descriptors show it.
     pub fn name(self) -> &'static str {
         match self {
             Layer::Model => "model",
@@ -51,26 +52,37 @@ pub enum Text {
     Joints,
 }
 
+/// A parameter's type and the values it accepts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Kind {
+    /// A bool.
     Bool,
     /// `only`: the one value accepted (a parameter kept for launch-file compatibility).
     BoolOnly(bool),
+    /// A finite double within `min..=max`.
     Double {
+        /// Smallest accepted value (in the parameter's unit).
         min: f64,
+        /// Largest accepted value.
         max: f64,
     },
-    /// `len`: exact length, or `None` for at least two.
+    /// A double array, each element within `min..=max`.
     Doubles {
+        /// Exact length, or `None` for at least two.
         len: Option<usize>,
+        /// Smallest accepted element.
         min: f64,
+        /// Largest accepted element.
         max: f64,
     },
+    /// A string of the given form.
     String(Text),
+    /// A string array, each element of the given form.
     Strings(Text),
 }
 
 impl Kind {
+    /// The ROS 2 parameter type values of this kind have.
     pub fn ty(&self) -> Type {
         match self {
             Kind::Bool | Kind::BoolOnly(_) => Type::Bool,
@@ -108,12 +120,17 @@ pub(super) enum Access {
     None,
 }
 
+/// One parameter of the schema: its name, type and range, unit, description and owner.
 pub struct Spec {
+    /// Dotted name, as `ros2 param` shows it (e.g. `patient.femur_length`).
     pub name: String,
+    /// Type and accepted values.
     pub kind: Kind,
     /// SI unit ("" for none).
     pub unit: &'static str,
+    /// One-line description, for descriptors, dumps and the README.
     pub description: String,
+    /// The layer that owns the parameter.
     pub layer: Layer,
     /// Read at start-up only (`--params-file`, `-p`, `-r`); a run-time set is refused.
     pub read_only: bool,

@@ -9,15 +9,25 @@ use super::value::Value;
 /// The flat parameter map: dotted names → values, as the parameter services see it.
 pub type Params = BTreeMap<String, Value>;
 
+/// Why a parameter, or a set of them, is refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
+    /// A parameter has a value it does not accept.
     #[error("{key}: {reason}")]
-    Invalid { key: String, reason: String },
+    Invalid {
+        /// The parameter's dotted name, as `ros2 param` shows it.
+        key: String,
+        /// Why the value is refused.
+        reason: String,
+    },
+    /// The text is not a parameter file for the node (YAML syntax, shape, size, nesting, or
+    /// no section for the node).
     #[error("malformed parameter file: {0}")]
     Malformed(String),
 }
 
 impl ParamError {
+    /// [`ParamError::Invalid`] for the parameter `key`.
     pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
         ParamError::Invalid {
             key: key.into(),
@@ -37,15 +47,26 @@ impl ParamError {
 /// Topic names of the node's own endpoints (tracking topics live in `tracking.*`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Topics {
+    /// Commands as `leg_msgs/msg/LegJointAngles`.
     pub desired_joint_angles: String,
+    /// Commands by canonical joint name, as `sensor_msgs/msg/JointState`.
     pub desired_joint_states: String,
+    /// Foot targets out, as `geometry_msgs/msg/PoseStamped`.
     pub foot_target: String,
+    /// Model versus measured out, as `leg_msgs/msg/ModelError`.
     pub model_error: String,
+    /// Measured joints out, URDF names, as `sensor_msgs/msg/JointState`.
     pub joint_states: String,
+    /// The URDF out, as `std_msgs/msg/String` (transient local).
     pub robot_description: String,
+    /// Status out, as `diagnostic_msgs/msg/DiagnosticArray`.
     pub diagnostics: String,
+    /// The tracked leg out, as `tf2_msgs/msg/TFMessage`.
     pub tf: String,
+    /// The URDF's fixed joints out, as `tf2_msgs/msg/TFMessage` (transient local).
     pub tf_static: String,
+    /// What the node learns of the patient's knee, as `leg_msgs/msg/KneeCalibration`
+    /// (transient local).
     pub knee_calibration: String,
 }
 
@@ -74,10 +95,15 @@ impl MotionLimits {
 /// The node-only parameters.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct NodeParams {
+    /// The node's own topic names.
     pub topics: Topics,
+    /// The frame foot targets are published in: `pelvis` (the URDF root) or the tracker's frame.
     pub foot_target_frame: String,
+    /// Prepended to the URDF's frame ids on `/tf` and in foot targets (may be empty).
     pub frame_prefix: String,
+    /// Publish the tracked leg on `/tf` and its fixed joints on `/tf_static`.
     pub publish_tf: bool,
+    /// The limits between consecutive published foot targets.
     pub limits: MotionLimits,
     /// s: a body whose last pose arrived longer ago than this is stale.
     pub tracking_timeout: f64,
@@ -100,6 +126,8 @@ pub struct NodeParams {
 /// Everything the node runs with, validated together.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
+    /// The patient: the model and measurement parameters.
     pub config: LegConfig,
+    /// The node-only parameters.
     pub node: NodeParams,
 }

@@ -4,26 +4,38 @@
 
 use std::fmt;
 
+/// A parameter value of one of the ROS 2 types the schema uses.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
+    /// `PARAMETER_BOOL`.
     Bool(bool),
+    /// `PARAMETER_DOUBLE`.
     Double(f64),
+    /// `PARAMETER_STRING`.
     String(String),
+    /// `PARAMETER_DOUBLE_ARRAY`.
     Doubles(Vec<f64>),
+    /// `PARAMETER_STRING_ARRAY`.
     Strings(Vec<String>),
 }
 
 /// The ROS 2 parameter type of a [`Value`], as `ros2 param describe` names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Type {
+    /// [`Value::Bool`].
     Bool,
+    /// [`Value::Double`].
     Double,
+    /// [`Value::String`].
     String,
+    /// [`Value::Doubles`].
     Doubles,
+    /// [`Value::Strings`].
     Strings,
 }
 
 impl Type {
+    /// The type as a refusal names it ("a double array").
     pub fn name(self) -> &'static str {
         match self {
             Type::Bool => "a bool",
@@ -67,6 +79,7 @@ impl Value {
         }
     }
 
+    /// The value's type.
     pub fn ty(&self) -> Type {
         match self {
             Value::Bool(_) => Type::Bool,
