@@ -80,21 +80,21 @@ pub struct LengthMismatch {
 /// Why a sample was refused as implausible.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum Implausible {
+    /// The femur length the bodies imply does not match `patient.femur_length`.
     #[error(
         "femur length {:.1} mm (hip centre to condyle centre) differs from patient.femur_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a pelvis or femur body \
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
     )]
-    /// The femur length the bodies imply does not match `patient.femur_length`.
     FemurLength(LengthMismatch),
+    /// The tibia length the bodies imply does not match `patient.tibia_length`.
     #[error(
         "tibia length {:.1} mm (condyle centre to ankle centre) differs from patient.tibia_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a femur or tibia body \
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
     )]
-    /// The tibia length the bodies imply does not match `patient.tibia_length`.
     TibiaLength(LengthMismatch),
 }
 

@@ -416,11 +416,11 @@ pub enum ConfigError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The file is larger than [`MAX_FILE_BYTES`].
     #[error(
         "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
          is every parameter, about 10 KB) is far smaller, so this is not one"
     )]
-    /// The file is larger than [`MAX_FILE_BYTES`].
     TooLarge {
         /// The file, as given.
         path: String,
