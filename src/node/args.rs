@@ -12,21 +12,30 @@ use crate::params::NodeId;
 /// The parsed `--ros-args` sections (several sections accumulate, as in rcl).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RosArgs {
+    /// `--params-file FILE`, in order (later files override earlier ones).
     pub params_files: Vec<PathBuf>,
     /// `-p name:=value`, value as written (parsed as YAML later).
     pub params: Vec<(String, String)>,
     /// `-r from:=to` topic remaps (not `__node`/`__ns`).
     pub remaps: Vec<(String, String)>,
+    /// `-r __node:=NAME` (or `__name`): the node name.
     pub node_name: Option<String>,
+    /// `-r __ns:=/NS`: the node namespace.
     pub namespace: Option<String>,
 }
 
+/// Why the node's arguments are refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ArgsError {
+    /// An argument this parser does not accept.
     #[error("argument {index} '{arg}': {reason}")]
     Bad {
+        /// Index of the argument among the node's arguments (0-based; 0 for a bad `__node` or
+        /// `__ns` value).
         index: usize,
+        /// The argument as given.
         arg: String,
+        /// Why it is refused.
         reason: String,
     },
 }

@@ -477,6 +477,8 @@ impl Core {
         self.state.tracking.next_check(now)
     }
 
+    /// The `/diagnostics` message at `now`: the commands, tracking and calibration
+    /// statuses, with staleness and counters.
     pub fn diagnostics(&self, now: Instant) -> DiagnosticArray {
         let stale = self.state.tracking.stale_bodies(now);
         diagnostics::array(

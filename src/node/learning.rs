@@ -103,6 +103,8 @@ fn update_knee(knee: &mut KneeCurves, a: &Anatomical) {
     );
 }
 
+/// The live learner: the hip centre (SCoRE) and the knee curves, from measured tracking
+/// samples, with its own measurer on the hip centre in use.
 #[derive(Debug)]
 pub struct Learner {
     hip: HipCentre,
@@ -229,6 +231,7 @@ impl Learner {
         self.hip.samples()
     }
 
+    /// The knee curves fitted so far, with the data behind them.
     pub fn estimate(&self) -> KneeEstimate {
         self.knee.estimate()
     }

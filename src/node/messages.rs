@@ -29,12 +29,15 @@ ros2_message!(
 /// `std_srvs/srv/Trigger` request: empty, which the IDL makes one placeholder byte.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct TriggerRequest {
+    /// The IDL's placeholder member of an empty structure (always 0).
     pub structure_needs_at_least_one_member: u8,
 }
 
 /// `std_srvs/srv/Trigger` response.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct TriggerResponse {
+    /// Whether the triggered action succeeded.
     pub success: bool,
+    /// What happened, for the caller.
     pub message: String,
 }

@@ -59,20 +59,32 @@ struct Past {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Breach {
     /// Farther than `max_foot_step` from the target held now.
-    Step { distance: f64 },
+    Step {
+        /// Distance to the held target (m).
+        distance: f64,
+    },
     /// More than `max_foot_rotation_step` from the target held now.
-    Rotation { angle: f64 },
+    Rotation {
+        /// Angle to the held target (rad).
+        angle: f64,
+    },
     /// Farther than `max_foot_step + max_foot_speed · seconds` from the target that was
     /// held until `seconds` ago.
     Speed {
+        /// Distance to that target (m).
         distance: f64,
+        /// How long ago that target was still held (s).
         seconds: f64,
+        /// The distance allowed after that time (m).
         allowed: f64,
     },
     /// Likewise for the turn.
     AngularSpeed {
+        /// Angle to that target (rad).
         angle: f64,
+        /// How long ago that target was still held (s).
         seconds: f64,
+        /// The angle allowed after that time (rad).
         allowed: f64,
     },
     /// The history is full of targets that all still bind (see [`HISTORY`]).
@@ -111,6 +123,7 @@ fn over(x: f64, bound: f64) -> bool {
 }
 
 impl MotionWindow {
+    /// An empty window: no target held.
     pub fn new() -> Self {
         Self::default()
     }
@@ -125,6 +138,7 @@ impl MotionWindow {
         self.past.len()
     }
 
+    /// No target held and none that may still bind.
     pub fn is_empty(&self) -> bool {
         self.past.is_empty() && self.held.is_none()
     }

@@ -26,6 +26,7 @@ mod code {
     pub const STRING_ARRAY: u8 = 9;
 }
 
+/// `v` as ros2-client's parameter value.
 pub fn to_ros(v: &Value) -> ParameterValue {
     match v {
         Value::Bool(b) => ParameterValue::Boolean(*b),
@@ -113,20 +114,24 @@ pub struct Accepted {
     pub changed: Vec<(String, Value)>,
 }
 
+/// The node's parameters and the answers of its parameter services.
 #[derive(Debug)]
 pub struct ParamGate {
     current: Params,
 }
 
 impl ParamGate {
+    /// A gate over the parameter map `current`.
     pub fn new(current: Params) -> Self {
         Self { current }
     }
 
+    /// The parameter map in effect.
     pub fn current(&self) -> &Params {
         &self.current
     }
 
+    /// `GetParameters`: each name's value, `NOT_SET` for an unknown name.
     pub fn get(&self, names: &[String]) -> Vec<raw::ParameterValue> {
         names
             .iter()
@@ -139,6 +144,8 @@ impl ParamGate {
             .collect()
     }
 
+    /// `GetParameterTypes`: each name's type code (rcl_interfaces/msg/ParameterType), 0
+    /// (`PARAMETER_NOT_SET`) for an unknown name.
     pub fn types(&self, names: &[String]) -> Vec<u8> {
         names
             .iter()
@@ -179,6 +186,9 @@ impl ParamGate {
         out
     }
 
+    /// `DescribeParameters`: each name's descriptor (type, description with its range,
+    /// layer, read-only, floating-point range); an unknown name gets a `NOT_SET`
+    /// descriptor described as "no such parameter".
     pub fn describe(&self, names: &[String]) -> Vec<raw::ParameterDescriptor> {
         names
             .iter()

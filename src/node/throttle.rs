@@ -4,6 +4,7 @@
 
 use std::time::{Duration, Instant};
 
+/// At most one report per key per period, with the count held back in between.
 #[derive(Debug)]
 pub struct Throttle {
     period: Duration,
@@ -12,6 +13,7 @@ pub struct Throttle {
 }
 
 impl Throttle {
+    /// A throttle reporting each key at most once per `period`.
     pub fn new(period: Duration) -> Self {
         Self {
             period,
@@ -19,6 +21,7 @@ impl Throttle {
         }
     }
 
+    /// A new period, from the next occurrence on.
     pub fn set_period(&mut self, period: Duration) {
         self.period = period;
     }
