@@ -37,18 +37,42 @@ pub const STEP_CONFIRM: u32 = 3;
 /// Why a command's stamp was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StampError {
+    /// `nanosec` is 1e9 or more.
     #[error("header.stamp: nanosec {0} is not below 1e9")]
     Nanosec(u32),
+    /// A zero stamp: the command was never stamped.
     #[error("header.stamp: zero (not stamped)")]
     Zero,
+    /// A stamp before the epoch.
     #[error("header.stamp: {sec} s is before the epoch")]
-    Negative { sec: i32 },
+    Negative {
+        /// The stamp's `sec`.
+        sec: i32,
+    },
+    /// The stamp is not after the previous accepted command's (repeated or backwards).
     #[error("header.stamp: {stamp} is not after the previous accepted command's {previous} (repeated or backwards)")]
-    NotAfter { stamp: String, previous: String },
+    NotAfter {
+        /// The stamp, in seconds as text.
+        stamp: String,
+        /// The previous accepted command's stamp, in seconds as text.
+        previous: String,
+    },
+    /// The command arrived more than `command_max_delay` later than the stream's do.
     #[error("command_max_delay: the command arrived {behind:.3} s later than the stream's commands do (stale: delayed in the network or a backlog), more than command_max_delay {limit} s")]
-    Stale { behind: f64, limit: f64 },
+    Stale {
+        /// How much later than the stream's commands the command arrived (s).
+        behind: f64,
+        /// `command_max_delay` (s).
+        limit: f64,
+    },
+    /// The stamp is more than [`MAX_AHEAD`] ahead of the stream's commands.
     #[error("header.stamp: {ahead:.3} s ahead of the stream's commands, more than {limit} s (a wild stamp; {STEP_CONFIRM} in a row that agree are taken as a clock step)")]
-    Ahead { ahead: f64, limit: f64 },
+    Ahead {
+        /// How far ahead of the stream's commands the stamp is (s).
+        ahead: f64,
+        /// [`MAX_AHEAD`] (s).
+        limit: f64,
+    },
 }
 
 /// A stamp that passed: what [`CommandClock::accept`] records once its target went out.
@@ -68,6 +92,8 @@ struct Stream {
     last_stamp_ns: i64,
 }
 
+/// The command stream's stamp rules: the reference offset between command stamps and
+/// their arrival, and the last stamps seen.
 #[derive(Debug, Clone, Default)]
 pub struct CommandClock {
     /// Offsets are measured from the first arrival.
@@ -92,6 +118,7 @@ fn nanos(d: Duration) -> i64 {
 }
 
 impl CommandClock {
+    /// A clock with no command seen: the first command starts the stream.
     pub fn new() -> Self {
         Self::default()
     }

@@ -26,50 +26,91 @@ use super::motion_window::{Breach, MotionWindow};
 /// Why a command produced no foot target. `field()` names what was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Rejection {
+    /// A joint value is not finite, outside its limit or locked by the procedure.
     #[error(transparent)]
     Joint(#[from] JointError),
+    /// The command names no configured procedure.
     #[error("procedure: {0}")]
     Procedure(String),
+    /// A `JointState` name that is no canonical joint name.
     #[error("name: unknown joint '{0}' (canonical names: {names})", names = crate::model::JOINT_NAMES.join(", "))]
     UnknownJoint(String),
+    /// A `JointState` names a joint twice.
     #[error("name: joint '{0}' is named twice")]
     DuplicateJoint(String),
+    /// A `JointState` names no joint.
     #[error("name: a JointState command must name at least one joint")]
     NoJoint,
+    /// A `JointState` whose `name` and `position` differ in length.
     #[error("position: {positions} positions for {names} names (must be equal)")]
-    Lengths { names: usize, positions: usize },
+    Lengths {
+        /// Length of `name`.
+        names: usize,
+        /// Length of `position`.
+        positions: usize,
+    },
+    /// The target is farther than `max_foot_step` from where the limits start.
     #[error("max_foot_step: the foot would move {distance:.6} m from {from}, more than max_foot_step {limit} m")]
     Step {
+        /// Distance of the target from the start (m).
         distance: f64,
+        /// `max_foot_step` (m).
         limit: f64,
+        /// The start, in words: the last published target, the measured foot or the
+        /// straight leg.
         from: &'static str,
     },
+    /// The target turns more than `max_foot_rotation_step` from where the limits start.
     #[error("max_foot_rotation_step: the foot would turn {angle:.6} rad from {from}, more than max_foot_rotation_step {limit} rad")]
     Rotation {
+        /// Angle of the target from the start (rad).
         angle: f64,
+        /// `max_foot_rotation_step` (rad).
         limit: f64,
+        /// The start, in words, as for [`Rejection::Step`].
         from: &'static str,
     },
+    /// The target moves faster than `max_foot_speed` allows from an earlier held target.
     #[error("max_foot_speed: the foot would move {distance:.6} m from the target held until {seconds:.6} s before (arrival time), more than max_foot_step + max_foot_speed · {seconds:.6} s = {allowed:.6} m")]
     Speed {
+        /// Distance of the target from that earlier target (m).
         distance: f64,
+        /// How long before (arrival time) that target was still held (s).
         seconds: f64,
+        /// `max_foot_step + max_foot_speed · seconds` (m).
         allowed: f64,
     },
+    /// The target turns faster than `max_foot_angular_speed` allows from an earlier held
+    /// target.
     #[error("max_foot_angular_speed: the foot would turn {angle:.6} rad from the target held until {seconds:.6} s before (arrival time), more than max_foot_rotation_step + max_foot_angular_speed · {seconds:.6} s = {allowed:.6} rad")]
     AngularSpeed {
+        /// Angle of the target from that earlier target (rad).
         angle: f64,
+        /// How long before (arrival time) that target was still held (s).
         seconds: f64,
+        /// `max_foot_rotation_step + max_foot_angular_speed · seconds` (rad).
         allowed: f64,
     },
+    /// The motion window's history is full of targets that still bind.
     #[error("motion_window: {} earlier targets still bind the next one (a stream at the speed limit itself); the oldest leaves the window first", super::motion_window::HISTORY)]
     WindowFull,
+    /// The command's header stamp is refused.
     #[error(transparent)]
     Stamp(#[from] StampError),
+    /// Targets go in the tracker's frame, and no fresh pelvis pose places them there.
     #[error("foot_target_frame: no foot target in '{frame}': pelvis tracking is stale (no valid pelvis pose within tracking_timeout)")]
-    PelvisStale { frame: String },
+    PelvisStale {
+        /// The configured `foot_target_frame`.
+        frame: String,
+    },
+    /// Targets go in a tracker frame the pelvis poses do not arrive in.
     #[error("foot_target_frame: no foot target in '{want}': the pelvis poses arrive in '{got}'")]
-    PelvisFrame { want: String, got: String },
+    PelvisFrame {
+        /// The configured `foot_target_frame`.
+        want: String,
+        /// The `frame_id` the pelvis poses arrive in.
+        got: String,
+    },
 }
 
 impl Rejection {
@@ -139,8 +180,11 @@ impl CommandModel {
 /// (what JointState merges start from), and the target in the published frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accepted {
+    /// The joint vector the model ran on (after the coupling, when it applies).
     pub angles: Anatomical,
+    /// The joint vector as commanded.
     pub commanded: Anatomical,
+    /// The foot target in the published frame (m, rad).
     pub target: IsometryMatrix3<f64>,
 }
 
@@ -171,6 +215,7 @@ impl Default for CommandGate {
 }
 
 impl CommandGate {
+    /// A gate with no target published and the straight leg as the last command.
     pub fn new() -> Self {
         Self::default()
     }

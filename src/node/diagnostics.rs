@@ -7,15 +7,21 @@ use std::time::{Duration, Instant};
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::tracking::TrackingCounts;
 
+/// `diagnostic_msgs/msg/DiagnosticStatus` level `OK`.
 pub const OK: u8 = 0;
+/// `diagnostic_msgs/msg/DiagnosticStatus` level `WARN`.
 pub const WARN: u8 = 1;
+/// `diagnostic_msgs/msg/DiagnosticStatus` level `ERROR`.
 pub const ERROR: u8 = 2;
 
-/// Status names are "<node name>: commands" and "<node name>: tracking", so two legs
-/// on one `/diagnostics` stay apart.
+/// The command path's status name. Status names are "`<node name>: commands`",
+/// "`<node name>: tracking`" and so on, so two legs on one `/diagnostics` stay apart.
 pub const COMMANDS: &str = "commands";
+/// The tracking status's name (after "`<node name>: `").
 pub const TRACKING: &str = "tracking";
+/// The live learning status's name (after "`<node name>: `").
 pub const CALIBRATION: &str = "calibration";
+/// The name of the status sent when the DDS threads stop (after "`<node name>: `").
 pub const DDS: &str = "dds";
 
 /// What became of the samples an output was given. DDS refuses a sample when a matched
@@ -24,6 +30,7 @@ pub const DDS: &str = "dds";
 /// so a stuck subscriber costs two log lines, not one per sample.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SendStats {
+    /// Samples DDS refused, all told.
     pub not_sent: u64,
     /// Writers replaced because a run lasted too long (see [`SendStats::reset_due`]).
     pub resets: u64,
@@ -109,6 +116,7 @@ impl SendChange {
 pub struct CommandStats {
     /// Commands that passed every check (each became a foot target).
     pub accepted: u64,
+    /// Commands refused by a check (see [`CommandStats::last_rejection`]).
     pub rejected: u64,
     /// `field: reason` of the last rejection ("" before any).
     pub last_rejection: String,
@@ -143,6 +151,8 @@ impl std::fmt::Display for CommandStats {
 }
 
 impl CommandStats {
+    /// A command that became a foot target: clears the WARN of an earlier rejection or
+    /// malformed message.
     pub fn accept(&mut self) {
         self.accepted += 1;
         self.last_was_rejected = false;
@@ -160,6 +170,7 @@ impl CommandStats {
         self.last_malformed = format!("{name}: {reason}");
     }
 
+    /// A command refused on `field` for `reason` (kept as `last_rejection`).
     pub fn reject(&mut self, field: &str, reason: &str) {
         self.rejected += 1;
         self.last_was_rejected = true;
@@ -221,8 +232,11 @@ pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> Di
 /// Sends of the tracking outputs.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackingOutputs {
+    /// `model_error` (`leg_msgs/msg/ModelError`).
     pub model_error: SendStats,
+    /// `joint_states` (`sensor_msgs/msg/JointState`).
     pub joint_states: SendStats,
+    /// `/tf` (`tf2_msgs/msg/TFMessage`).
     pub tf: SendStats,
 }
 
@@ -369,6 +383,7 @@ pub fn dds_lost_status(node: &str, why: &str) -> DiagnosticStatus {
     }
 }
 
+/// A `diagnostic_msgs/msg/DiagnosticArray` of `status`, stamped `stamp`.
 pub fn array(stamp: Time, status: Vec<DiagnosticStatus>) -> DiagnosticArray {
     DiagnosticArray {
         header: Header {

@@ -31,11 +31,17 @@ pub enum Command {
 
 /// A request to one of the parameter services.
 pub enum ParamRequest {
+    /// `~/get_parameters`.
     Get(RmwRequestId, rcl::GetParametersRequest),
+    /// `~/get_parameter_types`.
     Types(RmwRequestId, rcl::GetParameterTypesRequest),
+    /// `~/list_parameters`.
     List(RmwRequestId, rcl::ListParametersRequest),
+    /// `~/describe_parameters`.
     Describe(RmwRequestId, rcl::DescribeParametersRequest),
+    /// `~/set_parameters`: each parameter judged as its own request.
     Set(RmwRequestId, rcl::SetParametersRequest),
+    /// `~/set_parameters_atomically`: all or nothing.
     Atomic(RmwRequestId, rcl::SetParametersRequest),
 }
 
@@ -56,9 +62,13 @@ pub enum Tick {
 /// core says a body will go stale (no polling: a running tracker costs no timer
 /// wake-ups).
 pub struct Timers {
+    /// Fires when the core says a body will go stale ([`Tick::Staleness`]).
     pub staleness: Pin<Box<tokio::time::Sleep>>,
+    /// Every `diagnostics_period` ([`Tick::Diagnostics`]).
     pub diagnostics: tokio::time::Interval,
+    /// The DDS threads' census ([`Tick::Dds`]).
     pub dds: tokio::time::Interval,
+    /// Once a second ([`Tick::Learn`]).
     pub learn: tokio::time::Interval,
 }
 
@@ -127,9 +137,13 @@ fn logged_response(what: &str, r: Result<(), ros2_client::WriteError<()>>) {
 
 /// The node at run time: its DDS node and outputs, the core and the parameter gate.
 pub struct Io {
+    /// The ros2-client node.
     pub node: Node,
+    /// Every rule, without DDS.
     pub core: Core,
+    /// The node's publishers.
     pub out: Outputs,
+    /// The node's timers.
     pub timers: Timers,
     gate: ParamGate,
     reporter: Reporter,

@@ -40,26 +40,34 @@ pub const FAULT_WARN_FOR: Duration = Duration::from_secs(1);
 /// Counters for diagnostics.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackingCounts {
+    /// Samples measured.
     pub measured: u64,
+    /// Paired samples refused by validation, the frame check or the measurement.
     pub rejected: u64,
+    /// Poses dropped without partners within the pairing tolerance.
     pub unpaired: u64,
     /// Poses whose stamp was behind the body's previous one.
     pub out_of_order: u64,
-    /// Poses stamped more than [`MAX_STAMP_JUMP`] ahead of, or behind, the stream.
+    /// Poses stamped more than [`MAX_STAMP_JUMP`] ahead of the tracker's clock.
     pub future_stamps: u64,
+    /// Poses stamped more than [`MAX_STAMP_JUMP`] behind the tracker's clock.
     pub past_stamps: u64,
+    /// Poses with a zero stamp (never stamped).
     pub zero_stamps: u64,
+    /// Poses stamped the same as the body's previous one (sent twice).
     pub duplicate_stamps: u64,
     /// Times the stamps of a body stepped and its pairing restarted.
     pub clock_steps: u64,
+    /// Poses whose `frame_id` is longer than [`crate::measure::MAX_FRAME_ID_LEN`].
     pub frame_id_too_long: u64,
     /// Poses dropped, oldest first, from a full pairing queue.
     pub queue_full: u64,
     /// Poses farther than `tracking.workspace_radius` from the tracking frame's origin.
     pub outside_workspace: u64,
-    /// Samples whose bodies imply a femur or tibia length off the configured one by more
-    /// than `tracking.max_length_mismatch`.
+    /// Samples whose bodies imply a femur length off `patient.femur_length` by more than
+    /// `tracking.max_length_mismatch`.
     pub femur_length_mismatch: u64,
+    /// Likewise for the tibia and `patient.tibia_length`.
     pub tibia_length_mismatch: u64,
     /// Messages on each tracking topic that did not decode (pelvis, femur, tibia).
     pub malformed: [u64; 3],
@@ -69,9 +77,12 @@ pub struct TrackingCounts {
     pub stale_samples: u64,
     /// Times the tracking went from fresh to stale.
     pub stale_events: u64,
+    /// Why the last refused sample was refused ("" before any).
     pub last_rejection: String,
 }
 
+/// The tracking path's state: the sampler of the three bodies, their arrivals and stamps
+/// (staleness, time faults), the latest pelvis pose and the counters.
 #[derive(Debug)]
 pub struct TrackingState {
     timeout: Duration,
@@ -85,6 +96,7 @@ pub struct TrackingState {
     was_stale: bool,
     /// The last event was a refused pose or sample (cleared by the next good sample).
     pub last_invalid: bool,
+    /// Counters for `/diagnostics`.
     pub counts: TrackingCounts,
     outcomes: Vec<Outcome<Instant>>,
     skipped: Vec<SkipReason>,
@@ -116,6 +128,8 @@ fn fault_kind(s: &SkipReason) -> Option<(&'static str, Body, &'static str)> {
 }
 
 impl TrackingState {
+    /// No pose seen yet: bodies pair within `pairing_tolerance_s` (s), judged by `rules`,
+    /// and go stale `timeout_s` (s) after their last pose.
     pub fn new(pairing_tolerance_s: f64, rules: Plausibility, timeout_s: f64) -> Self {
         Self {
             timeout: Duration::from_secs_f64(timeout_s.max(0.0)),
@@ -222,6 +236,7 @@ impl TrackingState {
         std::array::from_fn(|i| !self.fresh(self.last_arrival[i], now))
     }
 
+    /// Whether any body is stale now.
     pub fn is_stale(&self, now: Instant) -> bool {
         self.stale_bodies(now).iter().any(|s| *s)
     }
