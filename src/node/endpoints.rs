@@ -101,18 +101,31 @@ const IMPLICIT_TOPICS: [(&str, &str); 3] = [
 /// Every endpoint's name, resolved in the node's namespace and remapped.
 #[derive(Debug, Clone)]
 pub struct Names {
+    /// `topics.desired_joint_angles` (`leg_msgs/msg/LegJointAngles` commands).
     pub angles: String,
+    /// `topics.desired_joint_states` (`sensor_msgs/msg/JointState` commands).
     pub states: String,
+    /// `tracking.pelvis_topic` (`geometry_msgs/msg/PoseStamped`).
     pub pelvis: String,
+    /// `tracking.femur_topic` (`geometry_msgs/msg/PoseStamped`).
     pub femur: String,
+    /// `tracking.tibia_topic` (`geometry_msgs/msg/PoseStamped`).
     pub tibia: String,
+    /// `topics.foot_target` (`geometry_msgs/msg/PoseStamped`).
     pub foot_target: String,
+    /// `topics.model_error` (`leg_msgs/msg/ModelError`).
     pub model_error: String,
+    /// `topics.joint_states` (`sensor_msgs/msg/JointState`).
     pub joint_states: String,
+    /// `topics.robot_description` (`std_msgs/msg/String`).
     pub robot_description: String,
+    /// `topics.diagnostics` (`diagnostic_msgs/msg/DiagnosticArray`).
     pub diagnostics: String,
+    /// `topics.tf` (`tf2_msgs/msg/TFMessage`).
     pub tf: String,
+    /// `topics.tf_static` (`tf2_msgs/msg/TFMessage`).
     pub tf_static: String,
+    /// `topics.knee_calibration` (`leg_msgs/msg/KneeCalibration`).
     pub knee_calibration: String,
 }
 
@@ -261,14 +274,23 @@ pub fn log_change(node: Option<&Node>, topic: &str, change: SendChange, why: Opt
 
 /// Every publisher.
 pub struct Outputs {
+    /// Foot targets (`geometry_msgs/msg/PoseStamped`), through a replaceable writer.
     pub foot_target: TargetWriter,
+    /// Model versus measured (`leg_msgs/msg/ModelError`).
     pub model_error: Publisher<ModelError>,
+    /// Measured joints, URDF names (`sensor_msgs/msg/JointState`).
     pub joint_states: Publisher<JointState>,
+    /// The URDF (`std_msgs/msg/String`, transient local).
     pub robot_description: Publisher<StringMsg>,
+    /// Status (`diagnostic_msgs/msg/DiagnosticArray`).
     pub diagnostics: Publisher<DiagnosticArray>,
+    /// The tracked leg (`tf2_msgs/msg/TFMessage`).
     pub tf: Publisher<TFMessage>,
+    /// The URDF's fixed joints (`tf2_msgs/msg/TFMessage`, transient local).
     pub tf_static: Publisher<TFMessage>,
+    /// What the node learns of the knee (`leg_msgs/msg/KneeCalibration`, transient local).
     pub knee_calibration: Publisher<KneeCalibration>,
+    /// `/parameter_events` (`rcl_interfaces/msg/ParameterEvent`).
     pub parameter_events: Publisher<ros2_client::parameters::raw::ParameterEvent>,
     /// Diagnostics cannot report their own failures; they are only logged.
     pub diagnostics_sends: RefCell<SendStats>,
@@ -306,21 +328,33 @@ impl Outputs {
 /// The six rcl_interfaces parameter services, served by the node itself (see
 /// [`super::param_gate::ParamGate`]), and `~/apply_calibration`.
 pub struct Services {
+    /// `~/get_parameters`.
     pub get: Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
+    /// `~/get_parameter_types`.
     pub types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
+    /// `~/set_parameters`.
     pub set: Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+    /// `~/set_parameters_atomically`.
     pub atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    /// `~/list_parameters`.
     pub list: Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
+    /// `~/describe_parameters`.
     pub describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+    /// `~/apply_calibration` (`std_srvs/srv/Trigger`): applies the learned estimate.
     pub apply_calibration: Server<TriggerRequest, TriggerResponse>,
 }
 
 /// The subscriptions, made last.
 pub struct Inputs {
+    /// Commands (`leg_msgs/msg/LegJointAngles`).
     pub angles: Subscription<LegJointAngles>,
+    /// Commands by canonical joint name (`sensor_msgs/msg/JointState`).
     pub states: Subscription<JointState>,
+    /// Pelvis rigid body poses (`geometry_msgs/msg/PoseStamped`).
     pub pelvis: Subscription<PoseStamped>,
+    /// Femur rigid body poses (`geometry_msgs/msg/PoseStamped`).
     pub femur: Subscription<PoseStamped>,
+    /// Tibia rigid body poses (`geometry_msgs/msg/PoseStamped`).
     pub tibia: Subscription<PoseStamped>,
 }
 
