@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! leg_dh: the 9-DOF (10-link) Denavit–Hartenberg model of the human leg of
 //! Strydom et al. (IEEE Access 2020), as stated in `docs/model.md`, for a ROS 2 stack.
 //!
