@@ -1,4 +1,4 @@
-//! Parameters, without ROS: the one [`schema`] table (name, type, unit, default, range,
+//! Parameters, without ROS: the one [`schema()`] table (name, type, unit, default, range,
 //! description, owning layer), typed [`Value`]s, params files and `-p` overrides read by
 //! that table, whole-request sets, and dumps. The CLI's `--config`, the node's
 //! declarations and its parameter services all go through here.
