@@ -297,6 +297,41 @@ impl LinkTree {
     }
 
     /// The URDF text of this tree, with a header saying where it came from.
+    ///
+    /// Read back by urdf-rs, the default patient's URDF has the ten canonical joints as
+    /// its moving joints, in DH order, and `knee_flexion` carries the configured limit, the
+    /// default range of docs/model.md §10, −5° … 140°:
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// use leg_dh::model::{Joint, JOINT_NAMES};
+    /// use leg_dh::params::LegConfig;
+    /// use leg_dh::urdf::LinkTree;
+    /// use urdf_rs::JointType;
+    ///
+    /// let config = LegConfig::builtin();
+    /// let text = LinkTree::new(&config.leg()?, &config.limits).urdf()?;
+    /// let robot = urdf_rs::read_from_string(&text)?;
+    ///
+    /// let moving: Vec<_> = robot
+    ///     .joints
+    ///     .iter()
+    ///     .filter(|j| !matches!(j.joint_type, JointType::Fixed))
+    ///     .collect();
+    /// let names: Vec<&str> = moving.iter().map(|j| j.name.as_str()).collect();
+    /// assert_eq!(names, JOINT_NAMES);
+    /// // Link 1, body_align, is prismatic (docs/model.md §3.1).
+    /// assert!(matches!(moving[0].joint_type, JointType::Prismatic));
+    ///
+    /// let knee = moving.iter().find(|j| j.name == "knee_flexion").ok_or("no knee_flexion")?;
+    /// assert!(matches!(knee.joint_type, JointType::Revolute));
+    /// assert!((knee.limit.lower - (-5f64).to_radians()).abs() < 1e-9);
+    /// assert!((knee.limit.upper - 140f64.to_radians()).abs() < 1e-9);
+    /// let configured = config.limits.get(Joint::KneeFlexion);
+    /// assert_eq!((knee.limit.lower, knee.limit.upper), (configured.lower, configured.upper));
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn urdf(&self) -> Result<String, UrdfError> {
         let body =
             urdf_rs::write_to_string(&self.robot()).map_err(|e| UrdfError::Write(e.to_string()))?;
