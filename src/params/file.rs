@@ -370,6 +370,32 @@ fn spec_type(key: &str) -> Result<Type, ParamError> {
 
 /// Start-up: the defaults, then each params file in order, then the `-p` overrides
 /// (values written as YAML, as rcl reads them). The map and its settings.
+///
+/// A file that sets the femur length, an override that turns `/tf` off, and every other
+/// parameter at its default; a negative femur length is refused, naming the parameter:
+///
+/// ```
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// use leg_dh::params::{load, NodeId, Value};
+///
+/// let file = "leg_dh:\n  ros__parameters:\n    patient: {femur_length: 0.41}\n";
+/// let overrides = [("publish_tf".to_owned(), "false".to_owned())];
+/// let (map, settings) = load(&[file.to_owned()], &overrides, &NodeId::default())?;
+/// assert_eq!(settings.config.femur_length, 0.41);
+/// assert_eq!(map.get("patient.femur_length"), Some(&Value::Double(0.41)));
+/// assert!(!settings.node.publish_tf);
+/// // Untouched: the default tibia length of docs/model.md §8.
+/// assert_eq!(settings.config.tibia_length, 0.372);
+///
+/// let bad = "leg_dh:\n  ros__parameters:\n    patient: {femur_length: -1.0}\n";
+/// let Err(err) = load(&[bad.to_owned()], &[], &NodeId::default()) else {
+///     return Err("a negative femur length was accepted".into());
+/// };
+/// assert_eq!(err.key(), Some("patient.femur_length"));
+/// assert!(err.to_string().starts_with("patient.femur_length: "));
+/// # Ok(())
+/// # }
+/// ```
 pub fn load(
     files: &[String],
     overrides: &[(String, String)],
