@@ -196,6 +196,48 @@ impl Measurer {
     }
 
     /// Measures one synchronized sample.
+    ///
+    /// The default patient (femur 0.453 m, tibia 0.372 m; its calibration puts the hip
+    /// centre at the pelvis and femur bodies' origins, the tibia top at the tibia body's,
+    /// and W's axes along the pelvis body's): a straight leg, turned and moved as a
+    /// whole in the tracking frame, measures all angles zero with the foot 0.825 m below
+    /// the hip; the same leg with the tibia swung back by a quarter turn measures
+    /// `knee_flexion` π/2 with the foot 0.372 m behind the knee. The model agrees in both.
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// use std::f64::consts::FRAC_1_SQRT_2 as H;
+    /// use leg_dh::measure::RigidPose;
+    /// use leg_dh::model::Joint;
+    /// use leg_dh::params::LegConfig;
+    ///
+    /// let measurer = LegConfig::builtin().measurer()?;
+    ///
+    /// // Straight, all three bodies turned by 90° about z, the hip at (1, 2, 0.5).
+    /// let about_z = [0.0, 0.0, H, H]; // x, y, z, w
+    /// let pelvis = RigidPose::from_parts("pelvis", [1.0, 2.0, 0.5], about_z)?;
+    /// let femur = RigidPose::from_parts("femur", [1.0, 2.0, 0.5], about_z)?;
+    /// let tibia = RigidPose::from_parts("tibia", [1.0, 2.0, 0.5 - 0.453], about_z)?;
+    /// let m = measurer.measure(&pelvis, &femur, &tibia)?;
+    /// for joint in Joint::ALL {
+    ///     assert!(m.angles.get(joint).abs() < 1e-9, "{joint:?}");
+    /// }
+    /// assert!((m.foot_measured - nalgebra::Vector3::new(1.0, 2.0, 0.5 - 0.825)).norm() < 1e-12);
+    /// assert!(m.foot_error_norm < 1e-9);
+    ///
+    /// // Knee flexed 90°: the tibia turned by −90° about x, its ankle now along −y
+    /// // (posterior) from the knee.
+    /// let pelvis = RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;
+    /// let femur = RigidPose::from_parts("femur", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;
+    /// let tibia = RigidPose::from_parts("tibia", [0.0, 0.0, -0.453], [-H, 0.0, 0.0, H])?;
+    /// let m = measurer.measure(&pelvis, &femur, &tibia)?;
+    /// let flexion = m.angles.get(Joint::KneeFlexion);
+    /// assert!((flexion - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+    /// assert!((m.foot_measured - nalgebra::Vector3::new(0.0, -0.372, -0.453)).norm() < 1e-12);
+    /// assert!(m.foot_error_norm < 1e-9);
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn measure(
         &self,
         pelvis: &RigidPose,
