@@ -14,7 +14,7 @@ pub struct Calibration {
     pub condyle_center: Vector3<f64>,
     /// Femoral medio-lateral axis, pointing lateral (unit).
     pub femur_ml_axis: Vector3<f64>,
-    /// Top of the tibia (tibial plateau centre) in the tibia body's frame (m).
+    /// Top of the tibia in the tibia body's frame (m).
     pub tibia_top: Vector3<f64>,
     /// Ankle centre (the foot point) in the tibia body's frame (m).
     pub ankle_center: Vector3<f64>,

@@ -225,7 +225,7 @@ impl Measurer {
     /// assert!((m.foot_measured - nalgebra::Vector3::new(1.0, 2.0, 0.5 - 0.825)).norm() < 1e-12);
     /// assert!(m.foot_error_norm < 1e-9);
     ///
-    /// // Knee flexed 90°: the tibia turned by −90° about x, its ankle now along −y
+    /// // Knee flexed 90°: the tibia turned by −90° about x, its ankle along −y
     /// // (posterior) from the knee.
     /// let pelvis = RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;
     /// let femur = RigidPose::from_parts("femur", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;

@@ -40,7 +40,7 @@ pub enum StampError {
     /// `nanosec` is 1e9 or more.
     #[error("header.stamp: nanosec {0} is not below 1e9")]
     Nanosec(u32),
-    /// A zero stamp: the command was never stamped.
+    /// A zero stamp: the command is not stamped.
     #[error("header.stamp: zero (not stamped)")]
     Zero,
     /// A stamp before the epoch.

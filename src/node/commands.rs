@@ -75,7 +75,7 @@ pub enum Rejection {
     Speed {
         /// Distance of the target from that earlier target (m).
         distance: f64,
-        /// How long before (arrival time) that target was still held (s).
+        /// Time since that target stopped being the held one (s, arrival time).
         seconds: f64,
         /// `max_foot_step + max_foot_speed · seconds` (m).
         allowed: f64,
@@ -86,7 +86,7 @@ pub enum Rejection {
     AngularSpeed {
         /// Angle of the target from that earlier target (rad).
         angle: f64,
-        /// How long before (arrival time) that target was still held (s).
+        /// Time since that target stopped being the held one (s, arrival time).
         seconds: f64,
         /// `max_foot_rotation_step + max_foot_angular_speed · seconds` (rad).
         allowed: f64,

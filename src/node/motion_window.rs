@@ -73,7 +73,7 @@ pub enum Breach {
     Speed {
         /// Distance to that target (m).
         distance: f64,
-        /// How long ago that target was still held (s).
+        /// Time since that target stopped being the held one (s, arrival time).
         seconds: f64,
         /// The distance allowed after that time (m).
         allowed: f64,
@@ -82,7 +82,7 @@ pub enum Breach {
     AngularSpeed {
         /// Angle to that target (rad).
         angle: f64,
-        /// How long ago that target was still held (s).
+        /// Time since that target stopped being the held one (s, arrival time).
         seconds: f64,
         /// The angle allowed after that time (rad).
         allowed: f64,

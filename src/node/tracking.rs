@@ -77,7 +77,7 @@ pub struct TrackingCounts {
     pub stale_samples: u64,
     /// Times the tracking went from fresh to stale.
     pub stale_events: u64,
-    /// Why the last refused sample was refused ("" before any).
+    /// The reason the last refused sample gave ("" before any).
     pub last_rejection: String,
 }
 
@@ -236,7 +236,7 @@ impl TrackingState {
         std::array::from_fn(|i| !self.fresh(self.last_arrival[i], now))
     }
 
-    /// Whether any body is stale now.
+    /// Whether any body is stale at `now`.
     pub fn is_stale(&self, now: Instant) -> bool {
         self.stale_bodies(now).iter().any(|s| *s)
     }

@@ -389,7 +389,7 @@ fn spec_type(key: &str) -> Result<Type, ParamError> {
 ///
 /// let bad = "leg_dh:\n  ros__parameters:\n    patient: {femur_length: -1.0}\n";
 /// let Err(err) = load(&[bad.to_owned()], &[], &NodeId::default()) else {
-///     return Err("a negative femur length was accepted".into());
+///     return Err("a negative femur length is accepted".into());
 /// };
 /// assert_eq!(err.key(), Some("patient.femur_length"));
 /// assert!(err.to_string().starts_with("patient.femur_length: "));
