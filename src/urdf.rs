@@ -26,10 +26,13 @@ pub const ROOT_LINK: &str = "pelvis";
 const BONE: &str = "bone";
 const ZERO_INERTIAL: &str = "\n    <inertial>\n      <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n      <mass value=\"0\"/>\n      <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/>\n    </inertial>";
 
+/// Why the URDF could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
+    /// The leg (side, segment lengths) is invalid.
     #[error("invalid leg: {0}")]
     Leg(#[from] crate::model::LegError),
+    /// urdf-rs could not serialise the robot.
     #[error("URDF serialisation failed: {0}")]
     Write(String),
 }
@@ -106,19 +109,26 @@ fn shaft(tip: Vector3<f64>, radius: f64) -> Visual {
 /// How a URDF joint moves its child link relative to the joint origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
+    /// No motion: the joint of a marker frame (`knee`, `tibia_top`, `foot`).
     Fixed,
     /// A rotation about the joint's z axis by `axis_sign` times the anatomical value of
     /// `joint` (the URDF axis is `0 0 axis_sign`).
     Revolute {
+        /// The canonical joint whose anatomical value drives the rotation.
         joint: Joint,
+        /// +1 or −1: the DH sign S of the joint (docs/model.md §4).
         axis_sign: f64,
+        /// The joint's limit (rad), written into the URDF.
         limit: Limit,
     },
     /// A translation along the joint's z axis by `axis_sign` times the anatomical value
     /// of `joint`.
     Prismatic {
+        /// The canonical joint whose anatomical value drives the translation.
         joint: Joint,
+        /// +1 or −1: the DH sign S of the joint (docs/model.md §4).
         axis_sign: f64,
+        /// The joint's limit (m), written into the URDF.
         limit: Limit,
     },
 }
@@ -136,10 +146,15 @@ impl Motion {
 /// One URDF joint: the child link's pose in the parent link is `origin · motion(value)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UrdfJoint {
+    /// The URDF joint name (the canonical joint name for a moving joint).
     pub name: &'static str,
+    /// The parent link.
     pub parent: &'static str,
+    /// The child link.
     pub child: &'static str,
+    /// The fixed pose of the joint frame in the parent link (m, rad).
     pub origin: IsometryMatrix3<f64>,
+    /// How the child moves relative to the joint frame.
     pub motion: Motion,
 }
 
@@ -250,6 +265,7 @@ impl LinkTree {
         }
     }
 
+    /// Which leg the tree is of.
     pub fn side(&self) -> Side {
         self.side
     }
@@ -281,6 +297,41 @@ impl LinkTree {
     }
 
     /// The URDF text of this tree, with a header saying where it came from.
+    ///
+    /// Read back by urdf-rs, the default patient's URDF has the ten canonical joints as
+    /// its moving joints, in DH order, and `knee_flexion` carries the configured limit, the
+    /// default range of docs/model.md §10, −5° … 140°:
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// use leg_dh::model::{Joint, JOINT_NAMES};
+    /// use leg_dh::params::LegConfig;
+    /// use leg_dh::urdf::LinkTree;
+    /// use urdf_rs::JointType;
+    ///
+    /// let config = LegConfig::builtin();
+    /// let text = LinkTree::new(&config.leg()?, &config.limits).urdf()?;
+    /// let robot = urdf_rs::read_from_string(&text)?;
+    ///
+    /// let moving: Vec<_> = robot
+    ///     .joints
+    ///     .iter()
+    ///     .filter(|j| !matches!(j.joint_type, JointType::Fixed))
+    ///     .collect();
+    /// let names: Vec<&str> = moving.iter().map(|j| j.name.as_str()).collect();
+    /// assert_eq!(names, JOINT_NAMES);
+    /// // Link 1, body_align, is prismatic (docs/model.md §3.1).
+    /// assert!(matches!(moving[0].joint_type, JointType::Prismatic));
+    ///
+    /// let knee = moving.iter().find(|j| j.name == "knee_flexion").ok_or("no knee_flexion")?;
+    /// assert!(matches!(knee.joint_type, JointType::Revolute));
+    /// assert!((knee.limit.lower - (-5f64).to_radians()).abs() < 1e-9);
+    /// assert!((knee.limit.upper - 140f64.to_radians()).abs() < 1e-9);
+    /// let configured = config.limits.get(Joint::KneeFlexion);
+    /// assert_eq!((knee.limit.lower, knee.limit.upper), (configured.lower, configured.upper));
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn urdf(&self) -> Result<String, UrdfError> {
         let body =
             urdf_rs::write_to_string(&self.robot()).map_err(|e| UrdfError::Write(e.to_string()))?;

@@ -18,10 +18,13 @@ use crate::model::{
     Anatomical, Joint, JointLimits, KneeCoupling, Leg, LegError, Side, JOINT_COUNT,
 };
 
+/// Why a [`Measurer`] could not be built from its parameters.
 #[derive(Debug, thiserror::Error)]
 pub enum MeasurerError {
+    /// The leg (side, segment lengths) is invalid.
     #[error(transparent)]
     Leg(#[from] LegError),
+    /// The knee coupling curves are invalid.
     #[error("coupling: {0}")]
     Coupling(#[from] CouplingError),
 }
@@ -30,33 +33,48 @@ pub enum MeasurerError {
 /// frame (m); `*_w` fields in W for workspace plots; angles anatomical (rad, m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
+    /// Hip-joint centre (m, tracking frame).
     pub hip: Vector3<f64>,
+    /// Measured knee point, the femoral condyle centre (m, tracking frame).
     pub knee_measured: Vector3<f64>,
+    /// Measured top of the tibia (m, tracking frame).
     pub tibia_top_measured: Vector3<f64>,
+    /// Measured foot point, the ankle centre (m, tracking frame).
     pub foot_measured: Vector3<f64>,
     /// Measured joint vector. `body_align` is 0 by construction: W's origin is the
     /// measured hip centre.
     pub angles: Anatomical,
     /// Measured values outside their configured limit: reported and flagged, not dropped.
     pub out_of_limits: [bool; JOINT_COUNT],
+    /// The model's knee on the measured angles (m, tracking frame).
     pub knee_model: Vector3<f64>,
     /// The paper's model: measured hip and knee angles, knee translations zero.
     pub foot_model: Vector3<f64>,
     /// The coupled model: the knee translations from the coupling curves of knee_flexion.
     pub foot_model_coupled: Vector3<f64>,
+    /// `knee_model − knee_measured` (m, tracking frame).
     pub knee_error: Vector3<f64>,
+    /// `foot_model − foot_measured` (m, tracking frame): the paper's model error.
     pub foot_error: Vector3<f64>,
+    /// `foot_model_coupled − foot_measured` (m, tracking frame).
     pub foot_error_coupled: Vector3<f64>,
+    /// Norm of `knee_error` (m).
     pub knee_error_norm: f64,
+    /// Norm of `foot_error` (m).
     pub foot_error_norm: f64,
+    /// Norm of `foot_error_coupled` (m), the figure judged against the bound.
     pub foot_error_coupled_norm: f64,
     /// e_max of the paper (m).
     pub uncertainty_bound: f64,
     /// The coupled model's foot error is within e_max.
     pub within_bound: bool,
+    /// Measured knee point in W (m).
     pub knee_measured_w: Vector3<f64>,
+    /// Measured foot point in W (m).
     pub foot_measured_w: Vector3<f64>,
+    /// The model's knee in W (m).
     pub knee_model_w: Vector3<f64>,
+    /// The paper's model foot in W (m).
     pub foot_model_w: Vector3<f64>,
 }
 
@@ -74,6 +92,8 @@ pub struct Measurer {
 }
 
 impl Measurer {
+    /// The pipeline of a new leg of `side` with the CT femur and tibia lengths (m); fails if
+    /// the leg is invalid.
     pub fn new(
         side: Side,
         femur_length: f64,
@@ -134,10 +154,12 @@ impl Measurer {
         &self.limits
     }
 
+    /// The paper's uncertainty bound for this patient (docs/model.md §8).
     pub fn bound(&self) -> UncertaintyBound {
         self.bound
     }
 
+    /// The knee coupling curves the coupled model uses.
     pub fn coupling(&self) -> &KneeCoupling {
         &self.coupling
     }
@@ -183,6 +205,48 @@ impl Measurer {
     }
 
     /// Measures one synchronized sample.
+    ///
+    /// The default patient (femur 0.453 m, tibia 0.372 m; its calibration puts the hip
+    /// centre at the pelvis and femur bodies' origins, the tibia top at the tibia body's,
+    /// and W's axes along the pelvis body's): a straight leg, turned and moved as a
+    /// whole in the tracking frame, measures all angles zero with the foot 0.825 m below
+    /// the hip; the same leg with the tibia swung back by a quarter turn measures
+    /// `knee_flexion` π/2 with the foot 0.372 m behind the knee. The model agrees in both.
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// use std::f64::consts::FRAC_1_SQRT_2 as H;
+    /// use leg_dh::measure::RigidPose;
+    /// use leg_dh::model::Joint;
+    /// use leg_dh::params::LegConfig;
+    ///
+    /// let measurer = LegConfig::builtin().measurer()?;
+    ///
+    /// // Straight, all three bodies turned by 90° about z, the hip at (1, 2, 0.5).
+    /// let about_z = [0.0, 0.0, H, H]; // x, y, z, w
+    /// let pelvis = RigidPose::from_parts("pelvis", [1.0, 2.0, 0.5], about_z)?;
+    /// let femur = RigidPose::from_parts("femur", [1.0, 2.0, 0.5], about_z)?;
+    /// let tibia = RigidPose::from_parts("tibia", [1.0, 2.0, 0.5 - 0.453], about_z)?;
+    /// let m = measurer.measure(&pelvis, &femur, &tibia)?;
+    /// for joint in Joint::ALL {
+    ///     assert!(m.angles.get(joint).abs() < 1e-9, "{joint:?}");
+    /// }
+    /// assert!((m.foot_measured - nalgebra::Vector3::new(1.0, 2.0, 0.5 - 0.825)).norm() < 1e-12);
+    /// assert!(m.foot_error_norm < 1e-9);
+    ///
+    /// // Knee flexed 90°: the tibia turned by −90° about x, its ankle along −y
+    /// // (posterior) from the knee.
+    /// let pelvis = RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;
+    /// let femur = RigidPose::from_parts("femur", [0.0; 3], [0.0, 0.0, 0.0, 1.0])?;
+    /// let tibia = RigidPose::from_parts("tibia", [0.0, 0.0, -0.453], [-H, 0.0, 0.0, H])?;
+    /// let m = measurer.measure(&pelvis, &femur, &tibia)?;
+    /// let flexion = m.angles.get(Joint::KneeFlexion);
+    /// assert!((flexion - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+    /// assert!((m.foot_measured - nalgebra::Vector3::new(0.0, -0.372, -0.453)).norm() < 1e-12);
+    /// assert!(m.foot_error_norm < 1e-9);
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn measure(
         &self,
         pelvis: &RigidPose,

@@ -56,22 +56,31 @@ impl Plausibility {
 /// The segment lengths one sample's bodies imply, and the configured ones (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentLengths {
+    /// Femur length the bodies imply: hip centre to condyle centre (m).
     pub femur: f64,
+    /// Tibia length the bodies imply: condyle centre to ankle centre (m).
     pub tibia: f64,
+    /// Configured femur length, `patient.femur_length` (m).
     pub femur_configured: f64,
+    /// Configured tibia length, `patient.tibia_length` (m).
     pub tibia_configured: f64,
 }
 
+/// A segment length the bodies imply that differs too much from the configured one (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LengthMismatch {
+    /// The length the bodies imply (m).
     pub implied: f64,
+    /// The configured length (m).
     pub configured: f64,
+    /// The largest difference allowed, `tracking.max_length_mismatch` (m).
     pub limit: f64,
 }
 
 /// Why a sample was refused as implausible.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum Implausible {
+    /// The femur length the bodies imply does not match `patient.femur_length`.
     #[error(
         "femur length {:.1} mm (hip centre to condyle centre) differs from patient.femur_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a pelvis or femur body \
@@ -79,6 +88,7 @@ pub enum Implausible {
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
     )]
     FemurLength(LengthMismatch),
+    /// The tibia length the bodies imply does not match `patient.tibia_length`.
     #[error(
         "tibia length {:.1} mm (condyle centre to ankle centre) differs from patient.tibia_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a femur or tibia body \

@@ -24,6 +24,7 @@ use super::value::{Type, Value};
 pub struct NodeId {
     /// `/` or `/a/b`.
     pub namespace: String,
+    /// The node's name, without namespace.
     pub name: String,
 }
 
@@ -40,6 +41,7 @@ impl Default for NodeId {
 }
 
 impl NodeId {
+    /// The fully qualified node name: `/name` or `/a/b/name`.
     pub fn fully_qualified(&self) -> String {
         if self.namespace == "/" {
             format!("/{}", self.name)
@@ -67,8 +69,8 @@ impl NodeId {
 const MAX_DEPTH: usize = 16;
 
 /// The deepest `{`/`[` nesting a parameter file can need: the top-level mapping, the
-/// node's, `ros__parameters`' (level 0 of [`MAX_DEPTH`]) and its 16 levels below, and a
-/// list value. Checked by a scan before the YAML parser runs, because the parser's time
+/// node's, `ros__parameters`' (level 0) and the sixteen levels below it, and a list
+/// value. Checked by a scan before the YAML parser runs, because the parser's time
 /// grows with the square of the flow nesting (a 680 KB file of nested `{a: ` took over
 /// two minutes before failing).
 pub const MAX_FILE_DEPTH: usize = MAX_DEPTH + 4;
@@ -371,6 +373,32 @@ fn spec_type(key: &str) -> Result<Type, ParamError> {
 
 /// Start-up: the defaults, then each params file in order, then the `-p` overrides
 /// (values written as YAML, as rcl reads them). The map and its settings.
+///
+/// A file that sets the femur length, an override that turns `/tf` off, and every other
+/// parameter at its default; a negative femur length is refused, naming the parameter:
+///
+/// ```
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// use leg_dh::params::{load, NodeId, Value};
+///
+/// let file = "leg_dh:\n  ros__parameters:\n    patient: {femur_length: 0.41}\n";
+/// let overrides = [("publish_tf".to_owned(), "false".to_owned())];
+/// let (map, settings) = load(&[file.to_owned()], &overrides, &NodeId::default())?;
+/// assert_eq!(settings.config.femur_length, 0.41);
+/// assert_eq!(map.get("patient.femur_length"), Some(&Value::Double(0.41)));
+/// assert!(!settings.node.publish_tf);
+/// // Untouched: the default tibia length of docs/model.md §8.
+/// assert_eq!(settings.config.tibia_length, 0.372);
+///
+/// let bad = "leg_dh:\n  ros__parameters:\n    patient: {femur_length: -1.0}\n";
+/// let Err(err) = load(&[bad.to_owned()], &[], &NodeId::default()) else {
+///     return Err("a negative femur length is accepted".into());
+/// };
+/// assert_eq!(err.key(), Some("patient.femur_length"));
+/// assert!(err.to_string().starts_with("patient.femur_length: "));
+/// # Ok(())
+/// # }
+/// ```
 pub fn load(
     files: &[String],
     overrides: &[(String, String)],
@@ -406,20 +434,37 @@ pub fn load(
     Ok((map, settings))
 }
 
+/// Why a parameter file, or the settings it makes, could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
+    /// The file could not be read.
     #[error("cannot read config file {path}: {source}")]
     Io {
+        /// The file, as given.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// The file is larger than [`MAX_FILE_BYTES`].
     #[error(
         "config file {path} is larger than {limit} bytes: a parameter file (config/default.yaml \
          is every parameter, about 10 KB) is far smaller, so this is not one"
     )]
-    TooLarge { path: String, limit: usize },
+    TooLarge {
+        /// The file, as given.
+        path: String,
+        /// [`MAX_FILE_BYTES`].
+        limit: usize,
+    },
+    /// The file is not UTF-8 text.
     #[error("config file {path} is not UTF-8 text (invalid byte at offset {offset})")]
-    NotUtf8 { path: String, offset: usize },
+    NotUtf8 {
+        /// The file, as given.
+        path: String,
+        /// Byte offset of the first invalid byte.
+        offset: usize,
+    },
+    /// A parameter in the text is malformed or invalid.
     #[error(transparent)]
     Param(#[from] ParamError),
 }
@@ -474,6 +519,7 @@ impl LegConfig {
         Ok(load(&[text.to_owned()], &[], &NodeId::default())?.1.config)
     }
 
+    /// A parameter file read from `path` (the `leg_dh` section) over the defaults.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         Self::from_yaml_str(&read_params_file(path)?)
     }
