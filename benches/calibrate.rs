@@ -9,7 +9,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use leg_dh::calibrate::{HipCentre, KneeCurves};
+use leg_dh::calibrate::{HipCenter, KneeCurves};
 use leg_dh::measure::{Body, Outcome, Sample, Sampler, TrackedPose};
 use leg_dh::model::Joint;
 use leg_dh::node::learning::Learner;
@@ -113,9 +113,9 @@ fn calibrate(c: &mut Criterion) {
             i += 1;
         })
     });
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     let mut i = 0usize;
-    g.bench_function("hip_centre_update", |b| {
+    g.bench_function("hip_center_update", |b| {
         b.iter(|| {
             let s = &samples[i % n];
             hip.update(black_box(&s.pelvis), black_box(&s.femur));

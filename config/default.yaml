@@ -6,8 +6,8 @@ leg_dh:
   ros__parameters:
     patient:
       side: "right"   # Which leg: right or left (a left leg is the right one mirrored through the sagittal plane)
-      femur_length: 0.453   # L4: hip centre to femoral condyle centre, from CT (m, [0.2, 0.7])
-      tibia_length: 0.372   # L10: tibia top to ankle centre, from CT (m, [0.15, 0.6])
+      femur_length: 0.453   # L4: hip center to femoral condyle center, from CT (m, [0.2, 0.7])
+      tibia_length: 0.372   # L10: tibia top to ankle center, from CT (m, [0.15, 0.6])
     joint_limits:
       body_align:
         lower: -0.05   # Lower limit of body_align (superior shift of the whole leg (set-up offset)); the straight leg (0) must lie inside; the range is the joint's bound (twice the default: a set-up offset, not a motion) (m, [-0.1, 0.1])
@@ -42,14 +42,14 @@ leg_dh:
     procedure: "full"   # The procedure used when a command names none
     calibration:
       pelvis:
-        hip_center: [0.0, 0.0, 0.0]   # Hip centre in the pelvis body's frame, from CT (m, [-2.0, 2.0])
+        hip_center: [0.0, 0.0, 0.0]   # Hip center in the pelvis body's frame, from CT (m, [-2.0, 2.0])
         model_frame_orientation: [0.0, 0.0, 0.0, 1.0]   # W's axes in the pelvis body's frame, unit quaternion [qx, qy, qz, qw] ([-1.0, 1.0])
       femur:
-        condyle_center: [0.0, 0.0, -0.453]   # Femoral condyle centre in the femur body's frame, from CT (m, [-2.0, 2.0])
+        condyle_center: [0.0, 0.0, -0.453]   # Femoral condyle center in the femur body's frame, from CT (m, [-2.0, 2.0])
         ml_axis: [1.0, 0.0, 0.0]   # Femoral medio-lateral axis in the femur body's frame, pointing lateral (m, [-2.0, 2.0])
       tibia:
         tibia_top: [0.0, 0.0, 0.0]   # Tibia top in the tibia body's frame, from CT (m, [-2.0, 2.0])
-        ankle_center: [0.0, 0.0, -0.372]   # Ankle centre in the tibia body's frame, from CT (m, [-2.0, 2.0])
+        ankle_center: [0.0, 0.0, -0.372]   # Ankle center in the tibia body's frame, from CT (m, [-2.0, 2.0])
         ml_axis: [1.0, 0.0, 0.0]   # Tibial medio-lateral axis in the tibia body's frame, pointing lateral (m, [-2.0, 2.0])
     uncertainty:
       phi: 0.003490658503988659   # Angular error of the mechanical axes (0.2 deg) (rad, [0.0, 0.1])
@@ -62,14 +62,14 @@ leg_dh:
       medial_knots: [0.0, 0.0, 0.0]   # Medial tibial translation at the flexion knots (same curve kind) (m, [-0.02, 0.02])
       gap_knots: [0.0, 0.0, 0.0]   # Knee distraction at the flexion knots (same curve kind) (m, [-0.02, 0.02])
       apply_to_commands: false   # Replace a command's knee_sliding, knee_medial and knee_gap by the coupling curves at its knee_flexion
-      learn: false   # Learn the patient's hip centre and knee curves from every tracking sample (published on leg/knee_calibration; model_error's coupled error uses the learned curves; ~/apply_calibration applies them)
+      learn: false   # Learn the patient's hip center and knee curves from every tracking sample (published on leg/knee_calibration; model_error's coupled error uses the learned curves; ~/apply_calibration applies them)
     tracking:
       pelvis_topic: "tracking/pelvis"   # Pelvis rigid body (geometry_msgs/msg/PoseStamped)
       femur_topic: "tracking/femur"   # Femur rigid body (geometry_msgs/msg/PoseStamped)
       tibia_topic: "tracking/tibia"   # Tibia rigid body (geometry_msgs/msg/PoseStamped)
       pairing_tolerance: 0.002   # Largest header-stamp difference between the three bodies of one sample (s, [0.0, 0.1])
       workspace_radius: 5.0   # A tracked body farther than this from the tracking frame's origin is refused pose by pose (counted as outside_workspace): nothing is measured, put on /tf or learned from it. At most 100 m, beyond any tracking volume, so the rule cannot be switched off (m, [0.1, 100.0])
-      max_length_mismatch: 0.015   # A sample whose bodies imply a femur length (hip centre to condyle centre) or tibia length (the femur's condyle centre to the tibia's ankle centre) off patient.femur_length or patient.tibia_length by more than this is refused (counted per segment): a body slipped on the bone or misassigned. From 1 mm, above CT and marker error, to 0.1 m, a fifth of a segment (m, [0.001, 0.1])
+      max_length_mismatch: 0.015   # A sample whose bodies imply a femur length (hip center to condyle center) or tibia length (the femur's condyle center to the tibia's ankle center) off patient.femur_length or patient.tibia_length by more than this is refused (counted per segment): a body slipped on the bone or misassigned. From 1 mm, above CT and marker error, to 0.1 m, a fifth of a segment (m, [0.001, 0.1])
     foot_target_frame: "pelvis"   # The one frame foot targets are published in: 'pelvis' (the URDF root), or the tracker's frame, which needs a fresh pelvis pose for every target
     frame_prefix: ""   # Prepended to the URDF's frame ids on /tf and in foot targets (one per leg when two run)
     publish_tf: true   # Publish the tracked leg on /tf and its fixed joints on /tf_static

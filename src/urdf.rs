@@ -21,7 +21,7 @@ use crate::model::{Anatomical, Joint, JointKind, JointLimits, Leg, Limit, Side, 
 
 /// Name of the generated robot.
 pub const ROBOT_NAME: &str = "leg_9dof";
-/// The URDF root link: REP 103 (x anterior, y left, z up) at the hip centre.
+/// The URDF root link: REP 103 (x anterior, y left, z up) at the hip center.
 pub const ROOT_LINK: &str = "pelvis";
 const BONE: &str = "bone";
 const ZERO_INERTIAL: &str = "\n    <inertial>\n      <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n      <mass value=\"0\"/>\n      <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/>\n    </inertial>";

@@ -177,7 +177,7 @@ fn knee_internal_rotation_spins_the_foot_about_the_tibia() {
         let m = motion(side, Anatomical::STRAIGHT, Joint::KneeRotation);
         assert!(
             m.foot.norm() < 1e-15,
-            "the ankle centre lies on the tibial axis"
+            "the ankle center lies on the tibial axis"
         );
         assert!(
             along(m.foot_spin, lateral(side) * UP),

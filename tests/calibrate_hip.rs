@@ -1,8 +1,8 @@
-//! SCoRE hip centre against closed forms: exact ball-joint poses give the centre in both
+//! SCoRE hip center against closed forms: exact ball-joint poses give the center in both
 //! frames, hinge and small motions are refused by name, noise stays within the
-//! least-squares covariance, and the simulated session gives its true centre.
+//! least-squares covariance, and the simulated session gives its true center.
 
-use leg_dh::calibrate::{CalibrationError, HipCentre, HipEstimate};
+use leg_dh::calibrate::{CalibrationError, HipCenter, HipEstimate};
 use leg_dh::measure::RigidPose;
 use nalgebra::{Matrix3, Matrix6, Rotation3, SymmetricEigen, Unit, Vector3};
 use rand::rngs::StdRng;
@@ -36,7 +36,7 @@ fn pose(rotation: Rotation3<f64>, position: Vector3<f64>) -> RigidPose {
 }
 
 /// A pure ball joint: the pelvis body wobbles on the table 1–2 m from the tracker's
-/// origin, the femur turns relative to it, and both bodies carry the centre at fixed
+/// origin, the femur turns relative to it, and both bodies carry the center at fixed
 /// points of their own frames.
 struct BallJoint {
     in_pelvis: Vector3<f64>,
@@ -67,8 +67,8 @@ impl BallJoint {
                 rng.gen_range(-0.005..0.005),
             );
         let r_f = r_p * relative * self.femur_rest;
-        let centre = r_p * self.in_pelvis + t_p;
-        let t_f = centre - r_f * self.in_femur;
+        let center = r_p * self.in_pelvis + t_p;
+        let t_f = center - r_f * self.in_femur;
         (pose(r_p, t_p), pose(r_f, t_f))
     }
 
@@ -84,7 +84,7 @@ impl BallJoint {
 }
 
 fn fit(poses: &[(RigidPose, RigidPose)]) -> Result<HipEstimate, CalibrationError> {
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     for (pelvis, femur) in poses {
         hip.update(pelvis, femur);
     }
@@ -100,7 +100,7 @@ fn shifted(poses: &[(RigidPose, RigidPose)], by: Vector3<f64>) -> Vec<(RigidPose
 }
 
 #[test]
-fn exact_ball_joint_gives_the_centre_in_both_frames_wherever_the_tracker_is() {
+fn exact_ball_joint_gives_the_center_in_both_frames_wherever_the_tracker_is() {
     let mut rng = StdRng::seed_from_u64(1);
     let joint = BallJoint::new(&mut rng);
     let poses = joint.sweep(&mut rng, 200, 30.0 * DEG);
@@ -125,7 +125,7 @@ fn exact_ball_joint_gives_the_centre_in_both_frames_wherever_the_tracker_is() {
 }
 
 #[test]
-fn hinge_motion_is_refused_the_centre_is_undetermined_along_its_axis() {
+fn hinge_motion_is_refused_the_center_is_undetermined_along_its_axis() {
     let mut rng = StdRng::seed_from_u64(2);
     let joint = BallJoint::new(&mut rng);
     let axis = random_axis(&mut rng);
@@ -184,7 +184,7 @@ fn a_four_degree_motion_is_refused_with_the_degrees() {
 fn too_few_samples_are_refused_and_non_finite_poses_ignored() {
     let mut rng = StdRng::seed_from_u64(4);
     let joint = BallJoint::new(&mut rng);
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     for (p, f) in joint.sweep(&mut rng, 10, 30.0 * DEG) {
         hip.update(&p, &f);
     }
@@ -194,7 +194,7 @@ fn too_few_samples_are_refused_and_non_finite_poses_ignored() {
     assert_eq!((hip.samples(), hip.rejected()), (10, 1));
     assert_eq!(
         hip.estimate().unwrap_err().to_string(),
-        "hip centre: 10 samples (SCoRE needs ≥ 30)"
+        "hip center: 10 samples (SCoRE needs ≥ 30)"
     );
     hip.reset();
     assert_eq!((hip.samples(), hip.rejected()), (0, 0));
@@ -204,7 +204,7 @@ fn too_few_samples_are_refused_and_non_finite_poses_ignored() {
 fn poses_that_are_no_ball_joint_are_refused() {
     let mut rng = StdRng::seed_from_u64(5);
     let joint = BallJoint::new(&mut rng);
-    // The femur's point wanders by 5 mm: not a joint centre of these two bodies.
+    // The femur's point wanders by 5 mm: not a joint center of these two bodies.
     let poses: Vec<_> = joint
         .sweep(&mut rng, 500, 30.0 * DEG)
         .into_iter()
@@ -248,7 +248,7 @@ fn poses_that_are_no_ball_joint_are_refused() {
         "{err:?}"
     );
     assert!(
-        err.to_string().starts_with("hip centre determined to ±"),
+        err.to_string().starts_with("hip center determined to ±"),
         "{err}"
     );
 }
@@ -265,7 +265,7 @@ fn noise_of_a_tenth_of_a_millimetre_stays_within_the_least_squares_covariance() 
     let mut rng = StdRng::seed_from_u64(6);
     let joint = BallJoint::new(&mut rng);
     let exact = joint.sweep(&mut rng, 2000, 25.0 * DEG);
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     let mut normal = Matrix6::<f64>::zeros();
     for (p, f) in &exact {
         let r: Matrix3<f64> = p.rotation.transpose() * f.rotation;
@@ -286,7 +286,7 @@ fn noise_of_a_tenth_of_a_millimetre_stays_within_the_least_squares_covariance() 
     let pelvis_block = inv.fixed_view::<3, 3>(0, 0).into_owned();
     let expected = (2.0 * sigma * sigma * pelvis_block.trace()).sqrt();
     let error = (e.in_pelvis - joint.in_pelvis).norm();
-    eprintln!("centre error {error:.2e} m, expected length {expected:.2e} m, {e:?}");
+    eprintln!("center error {error:.2e} m, expected length {expected:.2e} m, {e:?}");
     assert!(error < 5.0 * expected, "{error} vs {expected}");
     assert!(
         (e.in_femur - joint.in_femur).norm()
@@ -316,10 +316,10 @@ fn gaussian(rng: &mut StdRng) -> f64 {
 }
 
 /// The simulated session's tracked poses (marker noise 0.05 mm, 0.01°; the pelvis moving
-/// on the table): SCoRE on its first half finds the true hip centre far inside the
+/// on the table): SCoRE on its first half finds the true hip center far inside the
 /// 0.5 mm the calibration needs, closer than the CT value (0.2–0.3 mm off).
 #[test]
-fn simulated_session_first_half_gives_the_true_hip_centre() {
+fn simulated_session_first_half_gives_the_true_hip_center() {
     use leg_dh::sim::{Session, SimOptions};
     let session = Session::new(SimOptions::default()).unwrap();
     let half = session.len() / 2;
@@ -327,12 +327,12 @@ fn simulated_session_first_half_gives_the_true_hip_centre() {
         rotation: iso.rotation.to_rotation_matrix().into_inner(),
         position: iso.translation.vector,
     };
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     let mut truth = None;
     for s in session.samples().take(half) {
         let [pelvis, femur, _] = &s.tracked;
         hip.update(&as_pose(pelvis), &as_pose(femur));
-        // W's origin is the hip centre; in the exact pelvis body's frame it is fixed.
+        // W's origin is the hip center; in the exact pelvis body's frame it is fixed.
         truth.get_or_insert_with(|| {
             s.truth.bodies[0]
                 .inverse_transform_point(&s.truth.model_frame.translation.vector.into())

@@ -5,15 +5,15 @@
 #[path = "common/counting.rs"]
 mod counting;
 use counting::allocations;
-use leg_dh::calibrate::{HipCentre, KneeCurves, MAX_KNOTS};
+use leg_dh::calibrate::{HipCenter, KneeCurves, MAX_KNOTS};
 use leg_dh::measure::RigidPose;
 use nalgebra::{Rotation3, Vector3};
 
 #[test]
-fn hip_centre_updates_and_estimate_do_not_allocate() {
+fn hip_center_updates_and_estimate_do_not_allocate() {
     let in_pelvis = Vector3::new(0.03, -0.08, 0.12);
     let in_femur = Vector3::new(-0.05, 0.02, 0.2);
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     let before = allocations();
     let start = std::time::Instant::now();
     for i in 0..10_000 {
@@ -50,7 +50,7 @@ fn hip_centre_updates_and_estimate_do_not_allocate() {
         0,
         "allocations in 10,000 hip updates and an estimate"
     );
-    assert!(std::mem::size_of::<HipCentre>() < 512);
+    assert!(std::mem::size_of::<HipCenter>() < 512);
 }
 
 #[test]

@@ -1,5 +1,5 @@
 //! `calibrate` on a patient the defaults do not describe (the simulator's `unseen`
-//! patient: a sliding curve peaking at 27 mm, medial and gap offsets, a CT hip centre
+//! patient: a sliding curve peaking at 27 mm, medial and gap offsets, a CT hip center
 //! 5.39 mm off): fitted on the first half of a session, checked against the simulator's
 //! truth, and replayed on the second half.
 
@@ -78,7 +78,7 @@ fn true_sliding(f: f64) -> f64 {
     0.027 * 0.5 * (1.0 - (PI * x).cos())
 }
 
-/// The true hip centre in the pelvis body's frame, from the simulator's noise-free poses.
+/// The true hip center in the pelvis body's frame, from the simulator's noise-free poses.
 fn true_hip_in_pelvis(session: &Session) -> Vector3<f64> {
     let truth = session.truth(0.0);
     let h = Point3::from(truth.model_frame.translation.vector);
@@ -103,7 +103,7 @@ fn the_first_half_calibrates_the_patient_and_the_second_half_confirms_it() {
     let mut report = Vec::new();
     let c = run(&options, &mut report).unwrap();
     let report = String::from_utf8(report).unwrap();
-    assert!(report.contains("hip centre (SCoRE)"), "{report}");
+    assert!(report.contains("hip center (SCoRE)"), "{report}");
     // Every pose of the simulated session pairs and measures, and the report says so.
     assert!(
         report.contains(
@@ -114,13 +114,13 @@ fn the_first_half_calibrates_the_patient_and_the_second_half_confirms_it() {
     );
     assert!(dir.join("plots/knee_translations.svg").is_file());
 
-    // The hip centre within 0.5 mm of the truth; the CT one was 5.39 mm off.
+    // The hip center within 0.5 mm of the truth; the CT one was 5.39 mm off.
     let truth = true_hip_in_pelvis(&Session::new(unseen()).unwrap());
     let ct_config = LegConfig::from_file(&ct).unwrap();
     assert!((ct_config.calibration.hip_center - truth).norm() > 5e-3);
     let fitted = LegConfig::from_file(&out).unwrap();
     let e = (fitted.calibration.hip_center - truth).norm();
-    assert!(e < 0.5e-3, "hip centre {:.3} mm from the truth", e * 1e3);
+    assert!(e < 0.5e-3, "hip center {:.3} mm from the truth", e * 1e3);
 
     // The sliding curve within 0.5 mm of the truth across the covered flexion.
     let k = &fitted.coupling;
@@ -223,7 +223,7 @@ fn too_little_hip_motion_is_refused_naming_the_range() {
         Ok(_) => panic!("3 s calibrated"),
     };
     let moved: f64 = e
-        .strip_prefix("hip centre (SCoRE): hip moved ")
+        .strip_prefix("hip center (SCoRE): hip moved ")
         .and_then(|r| r.strip_suffix("° (SCoRE needs ≥ 15°)"))
         .unwrap_or_else(|| panic!("{e}"))
         .parse()
@@ -267,7 +267,7 @@ fn too_little_flexion_is_refused_naming_the_range_covered() {
         Err(e) => format!("{e:#}"),
         Ok(_) => panic!("20–60° calibrated"),
     };
-    // Measured with the fitted hip centre, the flexions move by a fraction of a degree.
+    // Measured with the fitted hip center, the flexions move by a fraction of a degree.
     let range = e
         .strip_prefix("flexion covered ")
         .and_then(|r| r.strip_suffix("° only (needs a span of ≥ 60°)"))

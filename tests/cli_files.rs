@@ -391,7 +391,7 @@ fn calibrate_ends_quietly_when_stdout_is_closed_and_its_file_is_written() {
         ],
         b"",
     );
-    assert!(first.starts_with("hip centre (SCoRE)"), "{first}");
+    assert!(first.starts_with("hip center (SCoRE)"), "{first}");
     assert_eq!(code, Some(0), "{err}");
     assert!(!err.contains("Error") && !err.contains("panicked"), "{err}");
     let text = std::fs::read_to_string(&out).unwrap();

@@ -1,6 +1,6 @@
 //! Patients the defaults do not describe: the unseen patient's ground truth follows the
 //! curves written out here by hand, its parameter file carries the configured CT
-//! hip-centre error, its hip moves enough for a functional hip centre, and the default
+//! hip-center error, its hip moves enough for a functional hip center, and the default
 //! curve is several millimetres wrong for it.
 
 use std::f64::consts::PI;
@@ -159,7 +159,7 @@ fn unseen_drift_rides_on_the_curves() {
     assert!(gap_span.0 < 0.01e-3 && gap_span.1 > 0.59e-3, "{gap_span:?}");
 }
 
-/// The hip centre in the pelvis body's frame where the truth has it, from the
+/// The hip center in the pelvis body's frame where the truth has it, from the
 /// noise-free pelvis pose and W's origin of one instant.
 fn true_hip_in_pelvis(session: &Session, t: f64) -> (Vector3<f64>, nalgebra::Rotation3<f64>) {
     let truth = session.truth(t);
@@ -172,7 +172,7 @@ fn true_hip_in_pelvis(session: &Session, t: f64) -> (Vector3<f64>, nalgebra::Rot
 }
 
 #[test]
-fn parameter_file_carries_the_hip_centre_error() {
+fn parameter_file_carries_the_hip_center_error() {
     let dir = tmp("hip");
     let bag = dir.join("session.mcap");
     simulate(unseen(1.0), &bag).unwrap();
@@ -182,7 +182,7 @@ fn parameter_file_carries_the_hip_centre_error() {
         "{yaml}"
     );
     assert!(
-        yaml.contains("CT hip-centre error (3, -4, 2) mm in W (5.39 mm)"),
+        yaml.contains("CT hip-center error (3, -4, 2) mm in W (5.39 mm)"),
         "{yaml}"
     );
     let config = LegConfig::from_file(&dir.join("session.yaml")).unwrap();
@@ -198,7 +198,7 @@ fn parameter_file_carries_the_hip_centre_error() {
         );
         assert!((error.norm() - 29f64.sqrt() * 1e-3).abs() < 1e-9);
     }
-    // Only the hip centre moves: every other landmark keeps its small CT error.
+    // Only the hip center moves: every other landmark keeps its small CT error.
     let mut small = unseen(1.0);
     small.patient.hip_center_error = None;
     let small = Session::new(small).unwrap();
@@ -218,7 +218,7 @@ fn parameter_file_carries_the_hip_centre_error() {
 /// SCoRE needs ≥ 15° of hip motion in at least two axes; the default motion gives
 /// 60°, 20° and 30° over a full session and keeps two axes above 15° in every 20 s.
 #[test]
-fn hip_moves_enough_for_a_functional_hip_centre() {
+fn hip_moves_enough_for_a_functional_hip_center() {
     let session = Session::new(unseen(214.8)).unwrap();
     let range = |from: f64, to: f64| {
         let mut lo = [f64::INFINITY; 3];
@@ -314,7 +314,7 @@ fn cli_patient_options() {
     assert_eq!(config.calibration.condyle_center, want.condyle_center);
     assert_eq!(config.femur_length, session.config().femur_length);
 
-    // Overrides: lengths and the hip-centre error, negative values included.
+    // Overrides: lengths and the hip-center error, negative values included.
     let out = cli(
         &[
             "--patient",

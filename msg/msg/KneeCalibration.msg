@@ -1,4 +1,4 @@
-# The patient's own knee and hip centre as the node is learning them from tracking
+# The patient's own knee and hip center as the node is learning them from tracking
 # (coupling.learn). Published at most once a second, reliable and transient local, so a
 # late subscriber gets the latest. Apply it with the ~/apply_calibration service.
 
@@ -14,7 +14,7 @@ float64[] sliding_knots              # m, anterior tibial translation
 float64[] medial_knots               # m, medial tibial translation
 float64[] gap_knots                  # m, distraction
 uint64[] knot_samples                # samples nearest each knot, since the knee curves started
-                                     # under the current hip centre
+                                     # under the current hip center
 bool[] prior_only                    # true where the data weigh less than the prior there: the knot mostly keeps the configured curve
 float64 flexion_covered_min          # rad
 float64 flexion_covered_max          # rad
@@ -22,7 +22,7 @@ float64 sliding_rms                  # m, RMS residual of the fitted sliding
 float64 medial_rms                   # m
 float64 gap_rms                      # m
 
-# The hip centre by SCoRE, in the pelvis body's frame (calibration.pelvis.hip_center): the one
+# The hip center by SCoRE, in the pelvis body's frame (calibration.pelvis.hip_center): the one
 # the knee curves are learned under and applying would set, within 0.5 mm of the latest estimate.
 bool hip_center_valid                # false while the hip motion cannot determine it
 geometry_msgs/Point hip_center       # m

@@ -2,7 +2,7 @@
 # Anatomical values: radians or metres, 0 = the straight leg, positive in the named sense.
 # (DH variables are q = q0 + S * anat; see the leg_dh README.)
 
-# stamp: when the pose holds; frame_id: the model frame W (hip centre) or empty.
+# stamp: when the pose holds; frame_id: the model frame W (hip center) or empty.
 std_msgs/Header header
 
 float64 body_align      # m, superior shift of the whole leg (link 1)

@@ -4,9 +4,9 @@
 # stamp: the stamp of the tracking sample; frame_id: the tracking frame.
 std_msgs/Header header
 
-geometry_msgs/Point knee_measured      # m, knee (femoral condyle centre) as tracked
+geometry_msgs/Point knee_measured      # m, knee (femoral condyle center) as tracked
 geometry_msgs/Point knee_model         # m, knee as the model puts it
-geometry_msgs/Point foot_measured      # m, foot (ankle centre) as tracked
+geometry_msgs/Point foot_measured      # m, foot (ankle center) as tracked
 geometry_msgs/Point foot_model         # m, foot as the model puts it
 
 geometry_msgs/Vector3 knee_error       # m, knee_model - knee_measured

@@ -59,7 +59,7 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
-    /// Calibrate a patient from a recorded sweep: the hip centre by SCoRE and the knee
+    /// Calibrate a patient from a recorded sweep: the hip center by SCoRE and the knee
     /// translations as curves of flexion (the configured curves as the prior), written as
     /// a complete parameter file the node and `replay` load as it is.
     Calibrate(leg_dh::cli::calibrate::Options),
@@ -106,7 +106,7 @@ enum Command {
         /// Tracking rate in Hz (at most 1 MHz, so stamps strictly increase).
         #[arg(long, default_value_t = leg_dh::sim::DEFAULT_RATE, allow_negative_numbers = true)]
         rate: f64,
-        /// The true patient: its lengths, knee translation curves and CT hip-centre error.
+        /// The true patient: its lengths, knee translation curves and CT hip-center error.
         #[arg(long, value_enum, default_value_t = leg_dh::cli::simulate::PatientArg::Default)]
         patient: leg_dh::cli::simulate::PatientArg,
         /// True femur length L4 in metres, instead of the patient's.
@@ -115,7 +115,7 @@ enum Command {
         /// True tibia length L10 in metres, instead of the patient's.
         #[arg(long, allow_negative_numbers = true)]
         tibia_length: Option<f64>,
-        /// CT hip-centre error X,Y,Z in mm in the model frame (lateral, anterior,
+        /// CT hip-center error X,Y,Z in mm in the model frame (lateral, anterior,
         /// superior), written into session.yaml instead of the patient's.
         #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = leg_dh::cli::simulate::parse_mm3)]
         hip_center_error_mm: Option<nalgebra::Vector3<f64>>,

@@ -5,12 +5,12 @@
 //! offline pass over a bag and live learning in the node. The estimates are solved on
 //! demand from the accumulated normal equations.
 //!
-//! - [`HipCentre`] (SCoRE, Ehrig et al. 2006) assumes the hip is a ball joint: one point
+//! - [`HipCenter`] (SCoRE, Ehrig et al. 2006) assumes the hip is a ball joint: one point
 //!   fixed in both the pelvis and the femur rigid bodies, both bodies rigid on the bone
 //!   (no soft-tissue artefact), both poses in one tracking frame, and position noise that
 //!   is small, unbiased and the same in every direction. The pelvis may move. The motion
-//!   must turn the femur about at least two axes, or the centre is undetermined along the
-//!   single axis; [`HipCentre::estimate`] refuses such motion rather than guess.
+//!   must turn the femur about at least two axes, or the center is undetermined along the
+//!   single axis; [`HipCenter::estimate`] refuses such motion rather than guess.
 //! - [`KneeCurves`] assumes each knee translation (sliding, medial, gap) is a function of
 //!   knee flexion alone, piecewise linear between the caller's knots and flat outside
 //!   them, and that the configured curve is a fair guess where no data fall: there the
@@ -46,14 +46,14 @@ pub fn knot_grid(lo: f64, hi: f64) -> Vec<f64> {
         .filter(|x| x.abs() <= std::f64::consts::PI)
         .collect()
 }
-pub use score::{HipCentre, HipCriteria, HipEstimate};
+pub use score::{HipCenter, HipCriteria, HipEstimate};
 
 /// Why an estimate was refused or an estimator could not be set up. The message names
 /// what is missing, in the user's units (degrees, millimetres).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
     /// Too few pelvis–femur pose pairs for SCoRE.
-    #[error("hip centre: {got} samples (SCoRE needs ≥ {need})")]
+    #[error("hip center: {got} samples (SCoRE needs ≥ {need})")]
     TooFewSamples {
         /// Samples accumulated.
         got: u64,
@@ -68,10 +68,10 @@ pub enum CalibrationError {
         /// The least range accepted (rad).
         need: f64,
     },
-    /// The hip turned about one axis only, which leaves the centre free along it.
+    /// The hip turned about one axis only, which leaves the center free along it.
     #[error(
         "hip rotated about one axis only (second axis {}° RMS, condition {condition:.1e} < \
-         {need:.0e}): the centre is undetermined along that axis; abduct or rotate the hip too",
+         {need:.0e}): the center is undetermined along that axis; abduct or rotate the hip too",
         deg(*.second_axis)
     )]
     SingleAxis {
@@ -89,18 +89,18 @@ pub enum CalibrationError {
         1e3 * .rms, 1e3 * .max
     )]
     Residual {
-        /// RMS distance between the two bodies' estimates of the centre (m).
+        /// RMS distance between the two bodies' estimates of the center (m).
         rms: f64,
         /// The largest RMS accepted (m).
         max: f64,
     },
-    /// The centre's standard error is too large.
+    /// The center's standard error is too large.
     #[error(
-        "hip centre determined to ±{:.2} mm only (needs ≤ {:.2} mm): more motion, in more directions",
+        "hip center determined to ±{:.2} mm only (needs ≤ {:.2} mm): more motion, in more directions",
         1e3 * .std_error, 1e3 * .max
     )]
     PoorlyDetermined {
-        /// Standard error of the centre along its worst direction (m).
+        /// Standard error of the center along its worst direction (m).
         std_error: f64,
         /// The largest standard error accepted (m).
         max: f64,

@@ -1,5 +1,5 @@
-//! Hip centre by SCoRE (Ehrig et al. 2006, "A survey of formal methods for determining
-//! the centre of rotation of ball joints"): the point fixed in both the pelvis and the
+//! Hip center by SCoRE (Ehrig et al. 2006, "A survey of formal methods for determining
+//! the center of rotation of ball joints"): the point fixed in both the pelvis and the
 //! femur rigid bodies, by linear least squares over the two bodies' poses.
 //!
 //! Each sample is taken in the pelvis body's frame: `R = R_pᵀ R_f` and
@@ -23,10 +23,10 @@ use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3, Vector6};
 use super::CalibrationError;
 use crate::measure::RigidPose;
 
-/// What [`HipCentre::estimate`] demands of the motion before it answers.
+/// What [`HipCenter::estimate`] demands of the motion before it answers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HipCriteria {
-    /// Fewest pose pairs [`HipCentre::estimate`] answers from (at least 3 in any case).
+    /// Fewest pose pairs [`HipCenter::estimate`] answers from (at least 3 in any case).
     pub min_samples: u64,
     /// Largest femur rotation relative to the pelvis from the first sample's (rad).
     pub min_range: f64,
@@ -35,10 +35,10 @@ pub struct HipCriteria {
     /// and third principal axes (rad, [`HipEstimate::rotation_spread`]): the default 1e-4
     /// asks for about 1.1° of motion off the main axis.
     pub min_condition: f64,
-    /// RMS distance between the two bodies' estimates of the centre (m): above it the
+    /// RMS distance between the two bodies' estimates of the center (m): above it the
     /// poses do not describe a ball joint between these bodies.
     pub max_rms_residual: f64,
-    /// Standard error of the centre in the pelvis frame along its worst direction (m),
+    /// Standard error of the center in the pelvis frame along its worst direction (m),
     /// from the residual and the normal matrix.
     pub max_std_error: f64,
 }
@@ -55,12 +55,12 @@ impl Default for HipCriteria {
     }
 }
 
-/// A hip centre the motion determined, and how well.
+/// A hip center the motion determined, and how well.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HipEstimate {
-    /// The centre in the pelvis body's frame (m): `calibration.pelvis.hip_center`.
+    /// The center in the pelvis body's frame (m): `calibration.pelvis.hip_center`.
     pub in_pelvis: Vector3<f64>,
-    /// The centre in the femur body's frame (m).
+    /// The center in the femur body's frame (m).
     pub in_femur: Vector3<f64>,
     /// RMS over samples of the distance between the two bodies' points (m).
     pub rms_residual: f64,
@@ -79,7 +79,7 @@ pub struct HipEstimate {
 
 /// SCoRE accumulator: constant size, O(1) per sample, no allocation.
 #[derive(Debug, Clone, PartialEq)]
-pub struct HipCentre {
+pub struct HipCenter {
     criteria: HipCriteria,
     samples: u64,
     rejected: u64,
@@ -95,13 +95,13 @@ pub struct HipCentre {
     sum_ww: Matrix3<f64>,
 }
 
-impl Default for HipCentre {
+impl Default for HipCenter {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl HipCentre {
+impl HipCenter {
     /// An empty accumulator with the default [`HipCriteria`].
     pub fn new() -> Self {
         Self::with_criteria(HipCriteria::default())
@@ -190,7 +190,7 @@ impl HipCentre {
         ev.map(|v| v.max(0.0).sqrt())
     }
 
-    /// The centre, or why the motion does not determine it. Checks in order: sample
+    /// The center, or why the motion does not determine it. Checks in order: sample
     /// count, range of motion, conditioning (more than one axis), residual, standard
     /// error; the first that fails is the answer.
     pub fn estimate(&self) -> Result<HipEstimate, CalibrationError> {

@@ -1,11 +1,11 @@
-//! `leg_dh calibrate BAG --config CT.yaml -o PATIENT.yaml`: the patient's own hip centre
+//! `leg_dh calibrate BAG --config CT.yaml -o PATIENT.yaml`: the patient's own hip center
 //! (SCoRE over the pelvis and femur poses) and knee translation curves (fitted against
 //! the configured curves as the prior) from a recorded sweep, written as a complete
 //! parameter file that `replay --config` and the node load as it is.
 //!
-//! Two passes over the same samples: the hip centre first, because the femoral frame,
+//! Two passes over the same samples: the hip center first, because the femoral frame,
 //! and so the measured knee translations, depend on it; then the knee curves measured
-//! with the fitted hip centre.
+//! with the fitted hip center.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -14,7 +14,7 @@ use anyhow::{bail, Context};
 
 use super::output::{self, Staged};
 use crate::bag::{read_tracking, TimedPose, TrackingStreams};
-use crate::calibrate::{knot_grid, HipCentre, HipEstimate, KneeCurves, KneeEstimate};
+use crate::calibrate::{knot_grid, HipCenter, HipEstimate, KneeCurves, KneeEstimate};
 use crate::model::Joint;
 use crate::params::LegConfig;
 use crate::params::{self, NodeId, Settings};
@@ -50,13 +50,13 @@ pub struct Options {
 
 /// What was fitted, for the report and the tests.
 pub struct Fit {
-    /// The input's settings with the fitted hip centre and knee curves in place.
+    /// The input's settings with the fitted hip center and knee curves in place.
     pub settings: Settings,
-    /// The SCoRE hip centre.
+    /// The SCoRE hip center.
     pub hip: HipEstimate,
-    /// The CT hip centre the input had (pelvis body frame).
+    /// The CT hip center the input had (pelvis body frame).
     pub hip_ct: nalgebra::Vector3<f64>,
-    /// The knee curves, fitted with the SCoRE hip centre.
+    /// The knee curves, fitted with the SCoRE hip center.
     pub knee: KneeEstimate,
     /// Flexion covered by the samples (rad).
     pub coverage: (f64, f64),
@@ -99,7 +99,7 @@ fn rows(config: &LegConfig, streams: &TrackingStreams) -> anyhow::Result<replay:
     ))
 }
 
-/// Fits the patient's hip centre and knee curves from `streams`, over `base`.
+/// Fits the patient's hip center and knee curves from `streams`, over `base`.
 pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Fit> {
     let replay::Replay {
         rows: first,
@@ -111,11 +111,11 @@ pub fn fit(base: &Settings, streams: &TrackingStreams) -> anyhow::Result<Fit> {
             refused_summary(&counts).join("; ")
         );
     }
-    let mut hip = HipCentre::new();
+    let mut hip = HipCenter::new();
     for r in &first {
         hip.update(&r.pelvis, &r.femur);
     }
-    let hip = hip.estimate().context("hip centre (SCoRE)")?;
+    let hip = hip.estimate().context("hip center (SCoRE)")?;
     let mut settings = base.clone();
     settings.config.calibration.hip_center = hip.in_pelvis;
     let replay::Replay {
@@ -208,7 +208,7 @@ pub fn report(c: &Fit) -> String {
     let shift = c.hip.in_pelvis - c.hip_ct;
     let _ = writeln!(
         s,
-        "hip centre (SCoRE): shift from CT ({:.2}, {:.2}, {:.2}) mm, |shift| {:.2} mm; RMS residual {:.3} mm; hip range of motion {:.1} deg; condition {:.2e}",
+        "hip center (SCoRE): shift from CT ({:.2}, {:.2}, {:.2}) mm, |shift| {:.2} mm; RMS residual {:.3} mm; hip range of motion {:.1} deg; condition {:.2e}",
         mm(shift.x),
         mm(shift.y),
         mm(shift.z),

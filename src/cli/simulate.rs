@@ -13,10 +13,10 @@ use crate::sim::{config_path, simulate, Preset, SimError, SimOptions};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PatientArg {
     /// The patient the defaults describe (the default sliding curve, no medial/gap offsets, a CT
-    /// hip centre 0.2–0.3 mm off).
+    /// hip center 0.2–0.3 mm off).
     Default,
     /// Femur 478 mm, tibia 391 mm, sliding up to 27 mm by 105° of flexion, medial up to
-    /// 1.5 mm, gap 1–2 mm, CT hip centre (3, −4, 2) mm off.
+    /// 1.5 mm, gap 1–2 mm, CT hip center (3, −4, 2) mm off.
     Unseen,
 }
 

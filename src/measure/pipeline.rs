@@ -1,6 +1,6 @@
 //! One synchronized sample of pelvis, femur and tibia poses → one [`Measurement`].
 //!
-//! The computation runs in W (hip centre, x lateral, y anterior, z superior). The model
+//! The computation runs in W (hip center, x lateral, y anterior, z superior). The model
 //! side is the patient's own table (src/model/table.rs); only the angle extraction, whose
 //! formulas are written for a right leg, sees a left leg's vectors through the table's
 //! mirror (docs/model.md §1, §6). Reported points and error vectors are in the tracking
@@ -33,16 +33,16 @@ pub enum MeasurerError {
 /// frame (m); `*_w` fields in W for workspace plots; angles anatomical (rad, m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
-    /// Hip-joint centre (m, tracking frame).
+    /// Hip-joint center (m, tracking frame).
     pub hip: Vector3<f64>,
-    /// Measured knee point, the femoral condyle centre (m, tracking frame).
+    /// Measured knee point, the femoral condyle center (m, tracking frame).
     pub knee_measured: Vector3<f64>,
     /// Measured top of the tibia (m, tracking frame).
     pub tibia_top_measured: Vector3<f64>,
-    /// Measured foot point, the ankle centre (m, tracking frame).
+    /// Measured foot point, the ankle center (m, tracking frame).
     pub foot_measured: Vector3<f64>,
     /// Measured joint vector. `body_align` is 0 by construction: W's origin is the
-    /// measured hip centre.
+    /// measured hip center.
     pub angles: Anatomical,
     /// Measured values outside their configured limit: reported and flagged, not dropped.
     pub out_of_limits: [bool; JOINT_COUNT],
@@ -136,7 +136,7 @@ impl Measurer {
     }
 
     /// W in the tracking frame: the pelvis body's pose composed with the calibration (the
-    /// hip centre and W's axes in the pelvis body's frame).
+    /// hip center and W's axes in the pelvis body's frame).
     pub fn tracking_from_w(&self, pelvis: &RigidPose) -> IsometryMatrix3<f64> {
         IsometryMatrix3::from_parts(
             Translation3::from(pelvis.point(&self.calibration.hip_center)),
@@ -164,7 +164,7 @@ impl Measurer {
         &self.coupling
     }
 
-    /// The same measurement with another hip centre (pelvis body frame), e.g. a learned one.
+    /// The same measurement with another hip center (pelvis body frame), e.g. a learned one.
     pub fn set_hip_center(&mut self, hip_center: Vector3<f64>) {
         self.calibration.hip_center = hip_center;
     }
@@ -207,7 +207,7 @@ impl Measurer {
     /// Measures one synchronized sample.
     ///
     /// The default patient (femur 0.453 m, tibia 0.372 m; its calibration puts the hip
-    /// centre at the pelvis and femur bodies' origins, the tibia top at the tibia body's,
+    /// center at the pelvis and femur bodies' origins, the tibia top at the tibia body's,
     /// and W's axes along the pelvis body's): a straight leg, turned and moved as a
     /// whole in the tracking frame, measures all angles zero with the foot 0.825 m below
     /// the hip; the same leg with the tibia swung back by a quarter turn measures

@@ -5,12 +5,12 @@
 //! so nothing downstream (the measured joints, the model error, /tf, the learner) sees it.
 //!
 //! The implied lengths, both from the configured CT calibration (docs/model.md §7):
-//! - femur: hip centre (pelvis body · `calibration.pelvis.hip_center`) to condyle centre
+//! - femur: hip center (pelvis body · `calibration.pelvis.hip_center`) to condyle center
 //!   (femur body · `calibration.femur.condyle_center`), against `patient.femur_length`;
-//! - tibia: condyle centre (femur body) to ankle centre (tibia body ·
+//! - tibia: condyle center (femur body) to ankle center (tibia body ·
 //!   `calibration.tibia.ankle_center`), against `patient.tibia_length`. Tibia top to ankle
-//!   centre would be one body's two CT points, the same in every sample; measured from the
-//!   femur's condyle centre instead, the length catches a tibia cluster moved along the
+//!   center would be one body's two CT points, the same in every sample; measured from the
+//!   femur's condyle center instead, the length catches a tibia cluster moved along the
 //!   shank. The knee's own translations add to it: the gap directly (a few mm), the
 //!   sliding and medial shift only to second order (a 27 mm sliding over a 0.39 m tibia
 //!   adds 0.9 mm).
@@ -56,9 +56,9 @@ impl Plausibility {
 /// The segment lengths one sample's bodies imply, and the configured ones (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentLengths {
-    /// Femur length the bodies imply: hip centre to condyle centre (m).
+    /// Femur length the bodies imply: hip center to condyle center (m).
     pub femur: f64,
-    /// Tibia length the bodies imply: condyle centre to ankle centre (m).
+    /// Tibia length the bodies imply: condyle center to ankle center (m).
     pub tibia: f64,
     /// Configured femur length, `patient.femur_length` (m).
     pub femur_configured: f64,
@@ -82,7 +82,7 @@ pub struct LengthMismatch {
 pub enum Implausible {
     /// The femur length the bodies imply does not match `patient.femur_length`.
     #[error(
-        "femur length {:.1} mm (hip centre to condyle centre) differs from patient.femur_length \
+        "femur length {:.1} mm (hip center to condyle center) differs from patient.femur_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a pelvis or femur body \
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
@@ -90,7 +90,7 @@ pub enum Implausible {
     FemurLength(LengthMismatch),
     /// The tibia length the bodies imply does not match `patient.tibia_length`.
     #[error(
-        "tibia length {:.1} mm (condyle centre to ankle centre) differs from patient.tibia_length \
+        "tibia length {:.1} mm (condyle center to ankle center) differs from patient.tibia_length \
          {:.1} mm by more than tracking.max_length_mismatch {:.1} mm: a femur or tibia body \
          moved on the bone or is misassigned",
         1e3 * .0.implied, 1e3 * .0.configured, 1e3 * .0.limit
@@ -112,10 +112,10 @@ impl Implausible {
     pub fn rule(&self) -> &'static str {
         match self {
             Implausible::FemurLength(_) => {
-                "femur length (hip centre to condyle centre) off patient.femur_length by more than tracking.max_length_mismatch"
+                "femur length (hip center to condyle center) off patient.femur_length by more than tracking.max_length_mismatch"
             }
             Implausible::TibiaLength(_) => {
-                "tibia length (condyle centre to ankle centre) off patient.tibia_length by more than tracking.max_length_mismatch"
+                "tibia length (condyle center to ankle center) off patient.tibia_length by more than tracking.max_length_mismatch"
             }
         }
     }

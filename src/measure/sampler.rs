@@ -488,7 +488,7 @@ mod tests {
     #[test]
     fn far_bodies_are_refused_as_poses_and_mismatched_lengths_as_samples() {
         // Instants 10 ms apart (beyond the tolerance), the straight leg in the default
-        // calibration: femur body at the hip centre, tibia body at the tibia top.
+        // calibration: femur body at the hip center, tibia body at the tibia top.
         let m = LegConfig::builtin().measurer().unwrap();
         let mut s = sampler(0.0005);
         let (mut out, mut skipped) = (Vec::new(), Vec::new());

@@ -37,7 +37,7 @@ impl Leg {
         j
     }
 
-    /// Jacobian of the foot (ankle centre, frame 10) with respect to the DH variables.
+    /// Jacobian of the foot (ankle center, frame 10) with respect to the DH variables.
     ///
     /// Its linear rows are the derivative of the foot position, so each column matches a
     /// central finite difference of forward kinematics; at the straight leg the hip-flexion
@@ -75,7 +75,7 @@ impl Leg {
         self.jacobian_from_frames(&frames, FOOT_FRAME)
     }
 
-    /// Jacobian of the knee (condyle centre, frame 4) with respect to the DH variables.
+    /// Jacobian of the knee (condyle center, frame 4) with respect to the DH variables.
     pub fn knee_jacobian(&self, q: &DhVariables) -> Jacobian {
         let frames = self.frames(q);
         self.jacobian_from_frames(&frames, KNEE_FRAME)

@@ -31,11 +31,11 @@ impl Frame {
 }
 
 /// The frames of the points of interest (docs/model.md §5). The knee (femoral condyle
-/// centre): origin of DH frame 4.
+/// center): origin of DH frame 4.
 pub const KNEE_FRAME: Frame = Frame(4);
 /// The tibia top: origin of DH frame 9.
 pub const TIBIA_TOP_FRAME: Frame = Frame(9);
-/// The foot (ankle centre): DH frame 10.
+/// The foot (ankle center): DH frame 10.
 pub const FOOT_FRAME: Frame = Frame(JOINT_COUNT);
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -81,7 +81,7 @@ impl LegFrames {
         &self.frames[frame.0]
     }
 
-    /// The knee (femoral condyle centre, origin of frame 4) in W, m.
+    /// The knee (femoral condyle center, origin of frame 4) in W, m.
     pub fn knee(&self) -> Vector3<f64> {
         self.get(KNEE_FRAME).translation.vector
     }
@@ -91,13 +91,13 @@ impl LegFrames {
         self.get(TIBIA_TOP_FRAME).translation.vector
     }
 
-    /// The pose of the foot (ankle centre, frame 10) in W.
+    /// The pose of the foot (ankle center, frame 10) in W.
     pub fn foot(&self) -> &IsometryMatrix3<f64> {
         self.get(FOOT_FRAME)
     }
 }
 
-/// The pose of W (hip centre, x lateral-right, y anterior, z superior) in the REP 103
+/// The pose of W (hip center, x lateral-right, y anterior, z superior) in the REP 103
 /// pelvis frame (x anterior, y left, z up): `pelvis_from_w = Rz(−π/2)`, the same for both
 /// sides because W keeps its physical axes and the left leg is mirrored inside it.
 pub fn pelvis_from_w() -> IsometryMatrix3<f64> {
@@ -163,12 +163,12 @@ impl Leg {
         self.table
     }
 
-    /// L4, the femur length (hip centre → femoral condyle centre), m.
+    /// L4, the femur length (hip center → femoral condyle center), m.
     pub fn femur_length(&self) -> f64 {
         self.femur_length
     }
 
-    /// L10, the tibia length (tibia top → ankle centre), m.
+    /// L10, the tibia length (tibia top → ankle center), m.
     pub fn tibia_length(&self) -> f64 {
         self.tibia_length
     }
@@ -270,12 +270,12 @@ impl Leg {
         t
     }
 
-    /// Pose of the foot (ankle centre, DH frame 10) in W.
+    /// Pose of the foot (ankle center, DH frame 10) in W.
     pub fn foot_pose(&self, q: &DhVariables) -> IsometryMatrix3<f64> {
         self.frame(q, FOOT_FRAME)
     }
 
-    /// Knee (femoral condyle centre, origin of frame 4) in W; depends on q1–q4 only.
+    /// Knee (femoral condyle center, origin of frame 4) in W; depends on q1–q4 only.
     pub fn knee_position(&self, q: &DhVariables) -> Vector3<f64> {
         self.frame(q, KNEE_FRAME).translation.vector
     }

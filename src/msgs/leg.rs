@@ -9,7 +9,7 @@ use crate::model::{Anatomical, Joint, JOINT_NAMES};
 /// `leg_msgs/msg/LegJointAngles`: anatomical values (rad, m), 0 = straight leg.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct LegJointAngles {
-    /// Stamp of the pose; frame W (the hip centre) or empty.
+    /// Stamp of the pose; frame W (the hip center) or empty.
     pub header: Header,
     /// m, superior shift of the whole leg (link 1).
     pub body_align: f64,
@@ -96,11 +96,11 @@ impl LegJointAngles {
 pub struct ModelError {
     /// Stamp of the tracking sample; frame_id the tracking frame.
     pub header: Header,
-    /// m, the knee (femoral condyle centre) as tracked.
+    /// m, the knee (femoral condyle center) as tracked.
     pub knee_measured: Point,
     /// m, the knee as the model puts it.
     pub knee_model: Point,
-    /// m, the foot (ankle centre) as tracked.
+    /// m, the foot (ankle center) as tracked.
     pub foot_measured: Point,
     /// m, the foot as the model puts it.
     pub foot_model: Point,
@@ -189,7 +189,7 @@ impl ModelError {
 }
 
 /// `leg_msgs/msg/KneeCalibration`: what the node is learning of the patient's knee and
-/// hip centre (see `msg/msg/KneeCalibration.msg`).
+/// hip center (see `msg/msg/KneeCalibration.msg`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct KneeCalibration {
     /// Stamp of the estimate; frame_id empty (knots are joint values).
@@ -204,7 +204,7 @@ pub struct KneeCalibration {
     pub medial_knots: Vec<f64>,
     /// m, knee distraction at each knot.
     pub gap_knots: Vec<f64>,
-    /// Samples nearest each knot since the knee curves started under the current hip centre.
+    /// Samples nearest each knot since the knee curves started under the current hip center.
     pub knot_samples: Vec<u64>,
     /// True where the data weigh less than the prior: the knot mostly keeps the configured curve.
     pub prior_only: Vec<bool>,
@@ -218,13 +218,13 @@ pub struct KneeCalibration {
     pub medial_rms: f64,
     /// m, RMS residual of the fitted gap.
     pub gap_rms: f64,
-    /// False while the hip motion cannot determine the hip centre.
+    /// False while the hip motion cannot determine the hip center.
     pub hip_center_valid: bool,
-    /// m, the SCoRE hip centre in the pelvis body's frame.
+    /// m, the SCoRE hip center in the pelvis body's frame.
     pub hip_center: Point,
     /// m, RMS residual of the SCoRE fit.
     pub hip_rms_residual: f64,
-    /// rad, the hip's range of motion the hip centre was fitted from.
+    /// rad, the hip's range of motion the hip center was fitted from.
     pub hip_range_of_motion: f64,
     /// Samples the knee curves refused as outliers since they (re)started.
     pub outliers: u64,

@@ -431,7 +431,7 @@ impl Core {
         PoseOutputs { pelvis_tf, samples }
     }
 
-    /// With learning on, once a second: the learned hip centre and curves take over
+    /// With learning on, once a second: the learned hip center and curves take over
     /// `model_error`'s coupled error (commands, joint states and /tf keep the configured
     /// model until the estimate is applied), and the estimate to publish.
     pub fn learn_tick(&mut self) -> Option<KneeCalibration> {
@@ -1040,7 +1040,7 @@ mod tests {
         assert_eq!(c.state.tracking.counts.outside_workspace, 4);
         assert_eq!(c.state.tracking.counts.measured, before.measured);
         // The femur body 30 mm up its shaft: femur length 453 − 30 mm, tibia 453 + 30 mm
-        // from the condyle centre; the femur rule names it first. Then the tibia body 30 mm
+        // from the condyle center; the femur rule names it first. Then the tibia body 30 mm
         // down the shank, the femur where it belongs: the tibia 402 mm long. (The pelvis
         // pose is plausible by itself and goes on /tf; the sample is what is refused.)
         assert_eq!(refused(&mut c, 4, leg(0.030, 0.0)).0, 0);
@@ -1095,7 +1095,7 @@ mod tests {
         assert_eq!(msg.samples, 50);
         assert!(
             !msg.hip_center_valid,
-            "a still leg determines no hip centre"
+            "a still leg determines no hip center"
         );
         assert!(msg.status.contains("SCoRE needs"), "{}", msg.status);
         let e = c.calibration_request().unwrap_err();
@@ -1190,7 +1190,7 @@ mod tests {
             learned.hip_center.y,
             learned.hip_center.z,
         );
-        assert!((hip - ct).norm() > 2e-3, "the CT hip centre is mm off");
+        assert!((hip - ct).norm() > 2e-3, "the CT hip center is mm off");
         // The last 10 s of the sweep: the learned model's error against the configured one.
         let tail = 50 * 120;
         assert!(

@@ -1,13 +1,13 @@
 //! Live learning of the patient (`coupling.learn`), without ROS: every measured tracking
-//! sample feeds the same estimators `leg_dh calibrate` uses (SCoRE for the hip centre,
+//! sample feeds the same estimators `leg_dh calibrate` uses (SCoRE for the hip center,
 //! the regularised knee curves with the configured curves as the prior). Nothing here
 //! changes a foot target: the estimate only becomes parameters through
 //! [`Learner::parameters`], which the node applies through its parameter gate.
 //!
 //! The knee translations are measured relative to the femoral frame, which hangs from the
-//! hip centre, so curves learned under one hip centre do not fit another. The learner
+//! hip center, so curves learned under one hip center do not fit another. The learner
 //! therefore measures every sample itself, with a measurer of its own: once SCoRE
-//! determines the hip centre (or it moves by more than [`HIP_RESTART`] from the one in
+//! determines the hip center (or it moves by more than [`HIP_RESTART`] from the one in
 //! use), that measurer takes it and the knee curves are learned again under it, from the
 //! last [`REPLAY`] samples kept for this. The estimate that can be applied is always one
 //! consistent pair, without waiting for another sweep. The node's own measurement (joint
@@ -19,13 +19,13 @@
 //! only if its translations are within the parameters' ranges and, once the data
 //! determine the curves there, within [`GATE_SIGMAS`] noise levels of the last estimate
 //! (see [`KneeCurves::set_gate`]); the rest are counted as outliers. The samples kept for
-//! a restart under a new hip centre are judged against the same estimate, so a restart
+//! a restart under a new hip center are judged against the same estimate, so a restart
 //! takes them out too. SCoRE sees only the pelvis and femur poses, so a tibia outlier
 //! cannot reach it. An estimate is applicable only when it lies in the parameters'
 //! ranges and its residuals are within [`RESIDUAL_SIGMAS`] noise levels: otherwise the
 //! samples it was fitted to do not follow one curve of flexion.
 
-use crate::calibrate::{knot_grid, CalibrationError, HipCentre, KneeCurves, KneeEstimate};
+use crate::calibrate::{knot_grid, CalibrationError, HipCenter, KneeCurves, KneeEstimate};
 use std::collections::VecDeque;
 
 use crate::measure::uncertainty::UncertaintyInputs;
@@ -36,9 +36,9 @@ use crate::params::{lookup, Value};
 
 /// The flexion a sweep must cover before its curves may be applied (as `calibrate`).
 pub const MIN_FLEXION_SPAN_DEG: f64 = 60.0;
-/// A learned hip centre this far from the one in use restarts the knee curves under it.
+/// A learned hip center this far from the one in use restarts the knee curves under it.
 pub const HIP_RESTART: f64 = 0.5e-3;
-/// Samples kept to learn the knee curves again under a new hip centre: 34 s at 120 Hz,
+/// Samples kept to learn the knee curves again under a new hip center: 34 s at 120 Hz,
 /// a few sweeps of the knee. Allocated once.
 pub const REPLAY: usize = 4096;
 
@@ -103,13 +103,13 @@ fn update_knee(knee: &mut KneeCurves, a: &Anatomical) {
     );
 }
 
-/// The live learner: the hip centre (SCoRE) and the knee curves, from measured tracking
-/// samples, with its own measurer on the hip centre in use.
+/// The live learner: the hip center (SCoRE) and the knee curves, from measured tracking
+/// samples, with its own measurer on the hip center in use.
 #[derive(Debug)]
 pub struct Learner {
-    hip: HipCentre,
+    hip: HipCenter,
     knee: KneeCurves,
-    /// The hip centre the knee curves are being learned under (pelvis body frame).
+    /// The hip center the knee curves are being learned under (pelvis body frame).
     hip_in_use: nalgebra::Vector3<f64>,
     /// The configured measurement with `hip_in_use` and the learned curves.
     measurer: Measurer,
@@ -142,7 +142,7 @@ impl Clone for Learner {
 
 impl Learner {
     /// Knots over `measurer`'s knee flexion range; its curves as the prior, learned under
-    /// its hip centre.
+    /// its hip center.
     pub fn new(measurer: &Measurer, uncertainty: &UncertaintyInputs) -> Result<Self, String> {
         let k = measurer.limits().get(Joint::KneeFlexion);
         let knots = knot_grid(k.lower, k.upper);
@@ -154,7 +154,7 @@ impl Learner {
             .and_then(|k| k.with_bounds(bounds))
             .map_err(|e| e.to_string())?;
         Ok(Self {
-            hip: HipCentre::new(),
+            hip: HipCenter::new(),
             knee,
             hip_in_use: measurer.calibration().hip_center,
             measurer: measurer.clone(),
@@ -175,7 +175,7 @@ impl Learner {
         RESIDUAL_SIGMAS * self.noise
     }
 
-    /// Once a second: a hip centre SCoRE has moved away from the one in use becomes it, and
+    /// Once a second: a hip center SCoRE has moved away from the one in use becomes it, and
     /// the knee curves are learned again under it; then the learned curves join the
     /// learner's measurement.
     pub fn tick(&mut self) -> KneeEstimate {
@@ -210,7 +210,7 @@ impl Learner {
         e
     }
 
-    /// One tracking sample: measured under the hip centre in use and the learned curves
+    /// One tracking sample: measured under the hip center in use and the learned curves
     /// (`None` if that measurement fails), and learned from. O(1), no allocation.
     pub fn update<T>(&mut self, s: &Sample<T>) -> Option<Measurement> {
         self.hip.update(&s.pelvis, &s.femur);
@@ -248,7 +248,7 @@ impl Learner {
             .estimate()
             .map_err(|e: CalibrationError| e.to_string())?;
         e.require_coverage(MIN_FLEXION_SPAN_DEG.to_radians())
-            .map_err(|e| format!("knee curves (under the learned hip centre): {e}"))?;
+            .map_err(|e| format!("knee curves (under the learned hip center): {e}"))?;
         let limit = self.residual_limit();
         if let Some((i, rms)) = e
             .rms
@@ -293,7 +293,7 @@ impl Learner {
             Err(why) => why,
         };
         let (lo, hi) = e.coverage.unwrap_or((f64::NAN, f64::NAN));
-        let (valid, centre, rms, rom) = match &hip {
+        let (valid, center, rms, rom) = match &hip {
             // The one applying would set (the knee curves are learned under it); SCoRE's
             // latest estimate is within HIP_RESTART of it.
             Ok(h) => (true, self.hip_in_use, h.rms_residual, h.range_of_motion),
@@ -323,9 +323,9 @@ impl Learner {
             gap_rms: e.rms[2],
             hip_center_valid: valid,
             hip_center: Point {
-                x: centre.x,
-                y: centre.y,
-                z: centre.z,
+                x: center.x,
+                y: center.y,
+                z: center.z,
             },
             hip_rms_residual: rms,
             hip_range_of_motion: rom,

@@ -16,14 +16,14 @@ use crate::model::{
 };
 
 /// The validated configuration. Construct it through [`LegConfig::builtin`],
-/// [`LegConfig::from_yaml_str`], [`LegConfig::from_file`] or [`Settings`].
+/// [`LegConfig::from_yaml_str`], [`LegConfig::from_file`] or [`Settings`](super::Settings).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegConfig {
     /// Which leg: right, or the mirror-image left (docs/model.md §1).
     pub side: Side,
-    /// Femur length L4 from the CT: hip centre to the centre of the femoral condyles (m).
+    /// Femur length L4 from the CT: hip center to the center of the femoral condyles (m).
     pub femur_length: f64,
-    /// Tibia length L10 from the CT: top of the tibia to the ankle centre (m).
+    /// Tibia length L10 from the CT: top of the tibia to the ankle center (m).
     pub tibia_length: f64,
     /// Joint limits, per joint (rad for revolute joints, m for prismatic ones).
     pub limits: JointLimits,

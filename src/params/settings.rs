@@ -74,7 +74,7 @@ pub struct NodeParams {
     pub tracking_timeout: f64,
     /// Replace the commanded knee translations by the coupling curves of knee_flexion.
     pub apply_coupling_to_commands: bool,
-    /// Learn the patient's hip centre and knee curves from tracking.
+    /// Learn the patient's hip center and knee curves from tracking.
     pub learn: bool,
     /// s between periodic /diagnostics messages.
     pub diagnostics_period: f64,

@@ -22,7 +22,7 @@ pub struct Row {
     pub t: f64,
     /// Header stamp of the pelvis pose, ns: the sample's identity across replays.
     pub stamp_ns: i64,
-    /// The pelvis and femur bodies' poses (what a functional hip-centre fit needs).
+    /// The pelvis and femur bodies' poses (what a functional hip-center fit needs).
     pub pelvis: RigidPose,
     /// The femur body's pose of the same sample.
     pub femur: RigidPose,
@@ -203,8 +203,8 @@ mod tests {
                 stream[10].position = [1e300, 0.0, -1e300];
             }
             bad[2][20].position[1] += 1e15;
-            // The femur body 30 mm along hip centre → condyle centre, and the tibia body
-            // 30 mm along condyle centre → ankle centre: each segment 30 mm longer.
+            // The femur body 30 mm along hip center → condyle center, and the tibia body
+            // 30 mm along condyle center → ankle center: each segment 30 mm longer.
             let c = &config.calibration;
             let along = |from: Vector3<f64>, to: Vector3<f64>| 0.030 * (to - from).normalize();
             let (p, f) = (rigid(&bad[0][30]), rigid(&bad[1][30]));

@@ -35,19 +35,19 @@ pub fn axis_angle(v: &Vector3<f64>) -> Rotation3<f64> {
     Rotation3::from_matrix_unchecked(Matrix3::identity() + kx * s + kx * kx * (1.0 - c))
 }
 
-/// The leg in the model frame W (hip centre at the origin; right leg: x lateral,
+/// The leg in the model frame W (hip center at the origin; right leg: x lateral,
 /// y anterior, z superior).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegPose {
-    /// Femur segment axes in W (origin at the hip centre).
+    /// Femur segment axes in W (origin at the hip center).
     pub femur: Rotation3<f64>,
-    /// Condyle centre K.
+    /// Condyle center K.
     pub knee: Vector3<f64>,
     /// Tibia segment axes in W (origin at the tibia top).
     pub tibia: Rotation3<f64>,
     /// Tibia top P.
     pub tibia_top: Vector3<f64>,
-    /// Ankle centre F.
+    /// Ankle center F.
     pub foot: Vector3<f64>,
 }
 

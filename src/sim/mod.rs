@@ -8,18 +8,18 @@
 //! [`crate::params`] (the patient) and [`crate::bag`] are used.
 //!
 //! Frames: the tracking frame (`frame_id` [`TRACKING_FRAME`]) is the fixed world of the
-//! camera. The model frame W (hip centre; x lateral, y anterior, z superior) moves a
+//! camera. The model frame W (hip center; x lateral, y anterior, z superior) moves a
 //! little in it with the pelvis. Each rigid body sits on its segment at a fixed random
 //! offset (several cm, tens of degrees): pelvis on W, femur on the femur segment frame
 //! (origin H, axes `R_W·R_femur`), tibia on the tibia segment frame (origin P, axes
 //! `R_W·R_tibia`). The calibration gives, in each body's own frame, what CT would: the
-//! hip centre and W's axes, the condyle centre and femoral lateral axis, the tibia top,
-//! ankle centre and tibial lateral axis — each point off by 0.2–0.3 mm in a fixed random
+//! hip center and W's axes, the condyle center and femoral lateral axis, the tibia top,
+//! ankle center and tibial lateral axis — each point off by 0.2–0.3 mm in a fixed random
 //! direction across its segment, each axis by ~0.1°, and the CT lengths 0.4 mm longer
 //! than the truth.
 //!
 //! The [`Patient`] sets what the written parameter file does not know: the knee's true
-//! translation curves and a CT hip-centre error of its own. [`Patient::default`] is the
+//! translation curves and a CT hip-center error of its own. [`Patient::default`] is the
 //! patient the defaults describe; [`Preset::Unseen`] is one they do not.
 
 pub mod geometry;
@@ -44,9 +44,9 @@ use random::Random;
 pub const TRACKING_FRAME: &str = "tracking";
 /// Ground truth: anatomical joint values (rad, m), canonical names, body_align = 0.
 pub const JOINT_STATES_TOPIC: &str = "/ground_truth/joint_states";
-/// Ground truth: condyle centre K in the tracking frame.
+/// Ground truth: condyle center K in the tracking frame.
 pub const KNEE_TOPIC: &str = "/ground_truth/knee";
-/// Ground truth: ankle centre F in the tracking frame.
+/// Ground truth: ankle center F in the tracking frame.
 pub const FOOT_TOPIC: &str = "/ground_truth/foot";
 /// Ground truth: tibia top P in the tracking frame.
 pub const TIBIA_TOP_TOPIC: &str = "/ground_truth/tibia_top";
@@ -65,7 +65,7 @@ pub const MAX_RATE: f64 = 1e6;
 /// The last instant a ROS 2 header holds (int32 seconds: 2038-01-19T03:14:07.999999999Z);
 /// later stamps would all clamp to it.
 pub const MAX_STAMP_NS: i64 = i32::MAX as i64 * 1_000_000_000 + 999_999_999;
-/// A CT hip-centre error above this (m) is a unit mistake, not a registration error.
+/// A CT hip-center error above this (m) is a unit mistake, not a registration error.
 pub const MAX_HIP_CENTER_ERROR: f64 = 0.1;
 
 /// Marker noise per tracked pose and axis (1σ): 0.05 mm, 0.01°.
@@ -103,14 +103,14 @@ pub enum SimError {
 }
 
 /// The simulated patient beyond its lengths: the knee's true translations and the CT
-/// hip-centre error. `Default` is the patient the defaults describe.
+/// hip-center error. `Default` is the patient the defaults describe.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Patient {
     /// True knee_sliding, knee_medial, knee_gap as curves of knee flexion, plus drifts.
     pub knee: Knee,
-    /// The CT hip centre's error in W's axes (m: lateral, anterior, superior), written
+    /// The CT hip center's error in W's axes (m: lateral, anterior, superior), written
     /// into the parameter file's `calibration.pelvis.hip_center` in place of the small
-    /// random error every CT landmark gets. The true hip centre stays where it is.
+    /// random error every CT landmark gets. The true hip center stays where it is.
     pub hip_center_error: Option<Vector3<f64>>,
 }
 
@@ -123,7 +123,7 @@ pub const UNSEEN_TIBIA_LENGTH: f64 = 0.391;
 impl Patient {
     /// A patient the defaults do not describe: sliding peaks at 27 mm by 105° and stays
     /// flat beyond, medial translation rises to 1.5 mm, distraction from 1 to 2 mm, and a
-    /// CT hip centre (3, −4, 2) mm off (5.4 mm).
+    /// CT hip center (3, −4, 2) mm off (5.4 mm).
     pub fn unseen() -> Self {
         Self {
             knee: Knee {
@@ -173,7 +173,7 @@ impl Patient {
         };
         format!(
             "true knee_sliding {}; knee_medial {} + drift ±{} mm; knee_gap {} + drift 0–{} mm; \
-             CT hip-centre error {hip}",
+             CT hip-center error {hip}",
             describe_curve(&k.sliding),
             describe_curve(&k.medial),
             mm(k.medial_drift),
@@ -308,7 +308,7 @@ pub struct SimOptions {
     pub femur_length: f64,
     /// True tibia length L10 (m); the config gets it + 0.4 mm.
     pub tibia_length: f64,
-    /// The rest of the true patient and its CT hip-centre error.
+    /// The rest of the true patient and its CT hip-center error.
     pub patient: Patient,
     /// The first sample's stamp (ns since the epoch).
     pub start_ns: i64,
@@ -372,11 +372,11 @@ pub struct Truth {
     pub joints: [f64; 10],
     /// The leg in W.
     pub leg: LegPose,
-    /// W in the tracking frame (origin = hip centre H).
+    /// W in the tracking frame (origin = hip center H).
     pub model_frame: Isometry3<f64>,
     /// K, P, F in the tracking frame.
     pub knee: Vector3<f64>,
-    /// K, the condyle centre, in the tracking frame (m).
+    /// K, the condyle center, in the tracking frame (m).
     pub tibia_top: Vector3<f64>,
     /// P, the tibia top, in the tracking frame (m).
     pub foot: Vector3<f64>,
@@ -655,7 +655,7 @@ fn sample_count(o: &SimOptions) -> Result<usize, SimError> {
 
 /// The CT calibration: exact body-frame points and axes, then the fixed CT error.
 fn calibrated_config(o: &SimOptions, offsets: &[Frame; 3], rng: &mut Random) -> LegConfig {
-    // Each point error lies across its segment's long axis (z of W for the hip centre,
+    // Each point error lies across its segment's long axis (z of W for the hip center,
     // the straight-leg femoral axis): an error along the axis would act as a length
     // error, which CT_LENGTH_ERROR alone models, so the knee error's median stays near
     // the paper's 0.38–0.45 mm for every seed instead of 0.1–0.6 mm.

@@ -174,7 +174,7 @@ pub struct Motion {
     gap: Wave,
     pelvis_shift: [Wave; 3],
     pelvis_tilt: [Wave; 3],
-    /// Hip centre in the tracking frame at rest.
+    /// Hip center in the tracking frame at rest.
     pelvis_origin: Vector3<f64>,
     /// W's axes in the tracking frame at rest.
     pelvis_axes: Rotation3<f64>,
@@ -237,7 +237,7 @@ impl Motion {
         ]
     }
 
-    /// The model frame W in the tracking frame at time `t`: (hip centre, axes).
+    /// The model frame W in the tracking frame at time `t`: (hip center, axes).
     pub fn pelvis(&self, t: f64) -> (Vector3<f64>, Rotation3<f64>) {
         let [sx, sy, sz] = self.pelvis_shift;
         let [ax, ay, az] = self.pelvis_tilt;

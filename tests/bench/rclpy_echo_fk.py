@@ -51,7 +51,7 @@ MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 
 
 def foot_pose(anat, femur_length=0.453, tibia_length=0.372, side="right"):
-    """4x4 pose of the foot (ankle centre, DH frame 10) in the URDF root `pelvis`."""
+    """4x4 pose of the foot (ankle center, DH frame 10) in the URDF root `pelvis`."""
     q = Q0 + S * np.asarray(anat, dtype=float)
     t = np.eye(4)
     for i in range(10):

@@ -823,7 +823,7 @@ class SyntheticTracker:
     moves with the URDF link `femur`, the tibia body with `tibia` (Pinocchio decides where
     they are), so the node's measurement must recover the joint values, and the tracked
     ankle (the tibia body's pose applied to calibration.tibia.ankle_center) is Pinocchio's
-    `foot`. Right leg, body_align 0 (W's origin is the measured hip centre)."""
+    `foot`. Right leg, body_align 0 (W's origin is the measured hip center)."""
 
     def __init__(self, oracle, track_from_body, hip_center=(0.0, 0.0, 0.0),
                  model_frame_orientation=(0.0, 0.0, 0.0, 1.0), femur_length=0.453, tibia_length=0.372,

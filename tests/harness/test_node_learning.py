@@ -2,7 +2,7 @@
 over real DDS and ends up where the offline calibration does.
 
 `leg_dh simulate --patient unseen --duration 40` writes a session of a patient the defaults
-do not describe (knee sliding up to 27 mm, medial and gap offsets, a CT hip centre 5.4 mm
+do not describe (knee sliding up to 27 mm, medial and gap offsets, a CT hip center 5.4 mm
 off): four knee sweeps of 10 s (-5° ... 120° ... -5°). Offline, `leg_dh calibrate` over the
 whole bag gives the calibrated file and `leg_dh replay` with it the calibrated coupled foot
 error (max over the second half); `replay` with the session's CT file gives the default
@@ -16,7 +16,7 @@ Checked:
   calibrated figure + TOLERANCE (see there), far below the default curve's;
 - ~/apply_calibration then succeeds; GetParameters, a dump as `ros2 param dump` makes it
   (ListParameters, then GetParameters of every listed name) and one /parameter_events
-  ParameterEvent all carry the last knee_calibration's knots and hip centre (which is within
+  ParameterEvent all carry the last knee_calibration's knots and hip center (which is within
   1 mm of the offline file's), and the dump's other parameters are unchanged;
 - before any motion the service refuses, naming what is missing.
 """
@@ -40,7 +40,7 @@ RATE = 120
 # by the fit error `calibrate` itself must stay within (0.5 mm on the sliding curve, see
 # tests/calibrate_session.rs), a thirtieth of the default curve's error here (~15 mm).
 TOLERANCE = 0.5e-3
-HIP_TOLERANCE = 1e-3  # m: learned hip centre against the offline calibrated file's
+HIP_TOLERANCE = 1e-3  # m: learned hip center against the offline calibrated file's
 APPLIED = ("coupling.flexion_knots", "coupling.sliding_knots", "coupling.medial_knots",
            "coupling.gap_knots", "calibration.pelvis.hip_center")
 SERVICE = "/leg_dh/apply_calibration"
@@ -105,8 +105,8 @@ def test_apply_is_refused_before_any_motion(harness, node_factory):
     r = apply(apply_client(harness))
     print(f"refused: {r.message!r}; knee_calibration status {first.status!r}")
     assert not r.success, r.message
-    # The reason names what is missing: the hip centre's SCoRE and its samples.
-    assert "hip centre" in r.message and "SCoRE" in r.message and "samples" in r.message, r.message
+    # The reason names what is missing: the hip center's SCoRE and its samples.
+    assert "hip center" in r.message and "SCoRE" in r.message and "samples" in r.message, r.message
 
     # With learning off the service says so.
     client = apply_client(harness)
@@ -126,7 +126,7 @@ def test_live_learning_reaches_the_offline_calibration(harness, node_factory, se
     client = apply_client(harness)
     # Right at the start, before any sample, applying is refused with the reason.
     early = apply(client)
-    assert not early.success and "hip centre" in early.message, early.message
+    assert not early.success and "hip center" in early.message, early.message
 
     errors = harness.col["model_error"]
     summary = lh.play_bag(harness, session["bag"], 0.5, DURATION + 60)
@@ -204,7 +204,7 @@ def test_live_learning_reaches_the_offline_calibration(harness, node_factory, se
     assert set(dump) == set(before) and not others, (sorted(set(dump) ^ set(before)), others)
 
     # /parameter_events: every applied name whose value changed is announced with the new
-    # value (an unchanged one need not be); the unseen patient's hip centre and sliding must.
+    # value (an unchanged one need not be); the unseen patient's hip center and sliding must.
     # One atomic request is one event, as rcl publishes it, so that a listener never holds
     # knots of one grid with values of another (checked last, below).
     changed = [n for n in APPLIED if not agrees(n, before[n])]
@@ -221,7 +221,7 @@ def test_live_learning_reaches_the_offline_calibration(harness, node_factory, se
     stray = sorted(n for n in announced if n not in APPLIED)
     assert not stray, f"apply announced other parameters: {stray}"
     hip_shift = math.dist(got["calibration.pelvis.hip_center"], session["hip_center"])
-    print(f"learned hip centre vs offline file: {1e3 * hip_shift:.4f} mm")
+    print(f"learned hip center vs offline file: {1e3 * hip_shift:.4f} mm")
     assert hip_shift <= HIP_TOLERANCE
 
     # (ii) the verdict

@@ -3,7 +3,7 @@ patient file, and the node started with `--ros-args --params-file PATIENT.yaml` 
 uses it as it is.
 
 `leg_dh simulate --patient unseen --duration 40` writes a session of a patient the defaults
-do not describe (knee sliding up to 27 mm, medial and gap offsets, a CT hip centre 5.4 mm
+do not describe (knee sliding up to 27 mm, medial and gap offsets, a CT hip center 5.4 mm
 off; four 10 s knee sweeps) and its CT file. `calibrate --to 20` fits the first half (no
 DDS). The node runs with the calibrated file and bag_player.py plays the bag into it at
 twice the recorded pace (the node pairs and measures by header stamp, so the pace does not
@@ -11,7 +11,7 @@ change what it computes).
 
 Checked:
 - GetParameters of every parameter in the file equals the file's value, read here with
-  PyYAML; the calibrated ones (hip centre, the four knot lists) differ from the CT file's;
+  PyYAML; the calibrated ones (hip center, the four knot lists) differ from the CT file's;
 - model_error's coupled foot error stays under 1.5 mm at every sample of the second half
   (the criterion tests/calibrate_session.rs holds `replay` to), where `replay` with the CT
   file and its default curve gives more than 5 mm there; at every sample it is the coupled
