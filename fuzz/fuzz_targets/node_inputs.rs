@@ -1,7 +1,7 @@
 //! Everything the node takes from DDS, in any order: the five subscriptions
 //! (`LegJointAngles`, `JointState`, three `PoseStamped`), the six rcl_interfaces parameter
 //! services and `~/apply_calibration`, each payload decoded the way ros2-client does it,
-//! then handled as `src/node/ros.rs` handles it (Core, ParamGate, the outputs encoded as
+//! then handled as the handlers of `src/node/io.rs` handle it (Core, ParamGate, the outputs encoded as
 //! they would be sent).
 //!
 //! Input: `[setup u8]` then frames `[kind u8][dt_ms u8][len u16 LE][payload]` (see

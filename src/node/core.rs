@@ -1,5 +1,5 @@
-//! The node's behaviour as plain Rust: messages in, messages out, no DDS. `ros.rs` only
-//! moves messages between DDS and these methods, so everything a surgical robot relies
+//! The node's behaviour as plain Rust: messages in, messages out, no DDS. The handlers of
+//! `io.rs` only move messages between DDS and these methods, so everything a surgical robot relies
 //! on (what is refused, which frame a target is in, when tracking is stale) is tested
 //! here without a network.
 

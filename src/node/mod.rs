@@ -4,8 +4,10 @@
 //! of the offline replay, see [`tracking`]), and the URDF goes out on
 //! `/robot_description`.
 //!
-//! The node is a thin adapter: [`ros`] moves messages between DDS (ros2-client on tokio)
-//! and [`core::Core`], which holds every rule and is tested without a network.
+//! The node is a thin adapter: the handlers of [`io`] move messages between DDS
+//! (ros2-client on tokio, endpoints made in [`endpoints`], the loop in [`ros`]) and the pure
+//! modules, [`core::Core`] over the [`model::NodeModel`] and [`param_gate::ParamGate`],
+//! which hold every rule and are tested without a network. docs/architecture.md maps them.
 
 pub mod args;
 pub mod command_clock;
