@@ -163,7 +163,7 @@ impl Core {
 
     /// The URDF text of the model.
     pub fn urdf(&self) -> &str {
-        &self.model.urdf
+        &self.model.description.urdf
     }
 
     /// The frame id foot targets are published in.
@@ -326,6 +326,7 @@ impl Core {
         n.publish_tf.then(|| TFMessage {
             transforms: self
                 .model
+                .description
                 .tree
                 .fixed()
                 .map(|(parent, child, t)| self.transform(Time::now(), parent, child, &t))
@@ -368,6 +369,7 @@ impl Core {
         let stamp = Time::from_nanos(s.stamp_ns);
         let mut transforms = Vec::with_capacity(JOINT_NAMES.len());
         self.model
+            .description
             .tree
             .moving(&s.measurement.angles, |parent, child, t| {
                 transforms.push(self.transform(stamp, parent, child, t))

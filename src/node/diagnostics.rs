@@ -191,6 +191,23 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
     }
 }
 
+/// One of the node's statuses: named `<node>: <what>`, its hardware the node.
+fn status(
+    node: &str,
+    what: &str,
+    level: u8,
+    message: String,
+    values: Vec<KeyValue>,
+) -> DiagnosticStatus {
+    DiagnosticStatus {
+        level,
+        name: format!("{node}: {what}"),
+        message,
+        hardware_id: node.to_owned(),
+        values,
+    }
+}
+
 /// The command status. `tracking_stale`: targets fall back to the URDF `pelvis` frame.
 pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> DiagnosticStatus {
     let (level, message) = if s.last_was_malformed {
@@ -210,23 +227,18 @@ pub fn commands_status(node: &str, s: &CommandStats, tracking_stale: bool) -> Di
     } else {
         (OK, "last command accepted".to_owned())
     };
-    DiagnosticStatus {
-        level,
-        name: format!("{node}: {COMMANDS}"),
-        message,
-        hardware_id: node.to_owned(),
-        values: vec![
-            kv("accepted", s.accepted),
-            kv("rejected", s.rejected),
-            kv("stale", tracking_stale),
-            kv("last_rejection", &s.last_rejection),
-            kv("not_sent", s.targets.not_sent),
-            kv("writer_resets", s.targets.resets),
-            kv("malformed_desired_joint_angles", s.malformed[0]),
-            kv("malformed_desired_joint_states", s.malformed[1]),
-            kv("last_malformed", &s.last_malformed),
-        ],
-    }
+    let values = vec![
+        kv("accepted", s.accepted),
+        kv("rejected", s.rejected),
+        kv("stale", tracking_stale),
+        kv("last_rejection", &s.last_rejection),
+        kv("not_sent", s.targets.not_sent),
+        kv("writer_resets", s.targets.resets),
+        kv("malformed_desired_joint_angles", s.malformed[0]),
+        kv("malformed_desired_joint_states", s.malformed[1]),
+        kv("last_malformed", &s.last_malformed),
+    ];
+    status(node, COMMANDS, level, message, values)
 }
 
 /// Sends of the tracking outputs.
@@ -282,39 +294,34 @@ pub fn tracking_status(
     } else {
         (OK, "tracking fresh".to_owned())
     };
-    DiagnosticStatus {
-        level,
-        name: format!("{node}: {TRACKING}"),
-        message,
-        hardware_id: node.to_owned(),
-        values: vec![
-            kv("accepted", c.measured),
-            kv("rejected", c.rejected),
-            kv("stale", stale_names.join(",")),
-            kv("last_rejection", &c.last_rejection),
-            kv("stale_events", c.stale_events),
-            kv("stale_samples", c.stale_samples),
-            kv("unpaired", c.unpaired),
-            kv("out_of_order", c.out_of_order),
-            kv("future_stamps", c.future_stamps),
-            kv("past_stamps", c.past_stamps),
-            kv("zero_stamps", c.zero_stamps),
-            kv("duplicate_stamps", c.duplicate_stamps),
-            kv("clock_steps", c.clock_steps),
-            kv("frame_id_too_long", c.frame_id_too_long),
-            kv("queue_full", c.queue_full),
-            kv("outside_workspace", c.outside_workspace),
-            kv("femur_length_mismatch", c.femur_length_mismatch),
-            kv("tibia_length_mismatch", c.tibia_length_mismatch),
-            kv("malformed_pelvis", c.malformed[0]),
-            kv("malformed_femur", c.malformed[1]),
-            kv("malformed_tibia", c.malformed[2]),
-            kv("last_fault", &c.last_fault),
-            kv("not_sent", outputs.model_error.not_sent),
-            kv("joint_states_not_sent", outputs.joint_states.not_sent),
-            kv("tf_not_sent", outputs.tf.not_sent),
-        ],
-    }
+    let values = vec![
+        kv("accepted", c.measured),
+        kv("rejected", c.rejected),
+        kv("stale", stale_names.join(",")),
+        kv("last_rejection", &c.last_rejection),
+        kv("stale_events", c.stale_events),
+        kv("stale_samples", c.stale_samples),
+        kv("unpaired", c.unpaired),
+        kv("out_of_order", c.out_of_order),
+        kv("future_stamps", c.future_stamps),
+        kv("past_stamps", c.past_stamps),
+        kv("zero_stamps", c.zero_stamps),
+        kv("duplicate_stamps", c.duplicate_stamps),
+        kv("clock_steps", c.clock_steps),
+        kv("frame_id_too_long", c.frame_id_too_long),
+        kv("queue_full", c.queue_full),
+        kv("outside_workspace", c.outside_workspace),
+        kv("femur_length_mismatch", c.femur_length_mismatch),
+        kv("tibia_length_mismatch", c.tibia_length_mismatch),
+        kv("malformed_pelvis", c.malformed[0]),
+        kv("malformed_femur", c.malformed[1]),
+        kv("malformed_tibia", c.malformed[2]),
+        kv("last_fault", &c.last_fault),
+        kv("not_sent", outputs.model_error.not_sent),
+        kv("joint_states_not_sent", outputs.joint_states.not_sent),
+        kv("tf_not_sent", outputs.tf.not_sent),
+    ];
+    status(node, TRACKING, level, message, values)
 }
 
 /// How far the learning is, for [`calibration_status`].
@@ -363,24 +370,12 @@ pub fn calibration_status(node: &str, learning: Option<Learning>) -> DiagnosticS
             (message, values)
         }
     };
-    DiagnosticStatus {
-        level: OK,
-        name: format!("{node}: {CALIBRATION}"),
-        message,
-        hardware_id: node.to_owned(),
-        values,
-    }
+    status(node, CALIBRATION, OK, message, values)
 }
 
 /// The last word of a node whose DDS threads have stopped (see [`super::dds_watch`]).
 pub fn dds_lost_status(node: &str, why: &str) -> DiagnosticStatus {
-    DiagnosticStatus {
-        level: ERROR,
-        name: format!("{node}: {DDS}"),
-        message: why.to_owned(),
-        hardware_id: node.to_owned(),
-        values: vec![],
-    }
+    status(node, DDS, ERROR, why.to_owned(), Vec::new())
 }
 
 /// A `diagnostic_msgs/msg/DiagnosticArray` of `status`, stamped `stamp`.

@@ -5,9 +5,12 @@
 //! parameter gate keeps the model it judged with, and the core swaps it in whole. Nothing
 //! in it changes while the node runs; the core's mutable state is beside it.
 
+use std::sync::Arc;
+
 use super::commands::CommandModel;
 use super::learning::Learner;
 use crate::measure::Measurer;
+use crate::model::{JointLimits, Leg, Side};
 use crate::params::Settings;
 use crate::urdf::{LinkTree, ROOT_LINK};
 
@@ -47,15 +50,43 @@ pub struct NodeModel {
     pub command: CommandModel,
     /// The tracked bodies → measured angles and errors.
     pub measurer: Measurer,
-    /// The URDF's joints, for /tf and /tf_static.
-    pub tree: LinkTree,
-    /// The URDF text, for `/robot_description`.
-    pub urdf: String,
+    /// The URDF link tree and text, shared with the next model when it has the same leg.
+    pub description: Arc<Description>,
     /// Where foot targets are published.
     pub target_frame: TargetFrame,
     /// With `coupling.learn`: a learner at this model's prior, which the core copies when
     /// learning starts under this model.
     pub learner: Option<Learner>,
+}
+
+/// The URDF of one leg: its link tree (for /tf and /tf_static) and its text (for
+/// `/robot_description`). Writing the text is most of what building a model costs
+/// (BENCHMARKS.md), so a parameter set that leaves the leg as it is (side, lengths, joint
+/// limits) shares the one it has.
+#[derive(Debug, PartialEq)]
+pub struct Description {
+    /// The URDF's joints.
+    pub tree: LinkTree,
+    /// The URDF text.
+    pub urdf: String,
+    /// The leg it describes: side, femur and tibia lengths (m), and the joint limits.
+    leg: (Side, f64, f64, JointLimits),
+}
+
+impl Description {
+    fn of(leg: &Leg, limits: &JointLimits) -> Result<Self, BuildError> {
+        let tree = LinkTree::new(leg, limits);
+        let urdf = tree.urdf().map_err(|e| BuildError::Model(e.to_string()))?;
+        Ok(Self {
+            tree,
+            urdf,
+            leg: Self::key(leg, limits),
+        })
+    }
+
+    fn key(leg: &Leg, limits: &JointLimits) -> (Side, f64, f64, JointLimits) {
+        (leg.side(), leg.femur_length(), leg.tibia_length(), *limits)
+    }
 }
 
 #[cfg(test)]
@@ -67,15 +98,22 @@ thread_local! {
 impl NodeModel {
     /// Builds everything `s` describes, or says why it cannot run.
     pub fn new(s: &Settings) -> Result<Self, BuildError> {
+        Self::build(s, None)
+    }
+
+    /// As [`new`](Self::new), sharing `previous` when it describes the same leg.
+    pub fn build(s: &Settings, previous: Option<&Arc<Description>>) -> Result<Self, BuildError> {
         #[cfg(test)]
         BUILDS.with(|b| b.set(b.get() + 1));
         let model = |e: &dyn std::fmt::Display| BuildError::Model(e.to_string());
         let patient = &s.config;
         let leg = patient.leg().map_err(|e| model(&e))?;
         let coupling = patient.knee_coupling().map_err(|e| model(&e))?;
-        let tree = LinkTree::new(&leg, &patient.limits);
-        let target_frame = target_frame(s, &tree)?;
-        let urdf = tree.urdf().map_err(|e| model(&e))?;
+        let description = match previous {
+            Some(d) if d.leg == Description::key(&leg, &patient.limits) => Arc::clone(d),
+            _ => Arc::new(Description::of(&leg, &patient.limits)?),
+        };
+        let target_frame = target_frame(s, &description.tree)?;
         let measurer = Measurer::from_leg(
             leg.clone(),
             &patient.calibration,
@@ -98,8 +136,7 @@ impl NodeModel {
         Ok(Self {
             command,
             measurer,
-            tree,
-            urdf,
+            description,
             target_frame,
             learner,
         })

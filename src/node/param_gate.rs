@@ -13,7 +13,9 @@ use ros2_client::rcl_interfaces::ListParametersResult;
 use ros2_client::ParameterValue;
 
 use super::messages::TriggerResponse;
-use super::model::NodeModel;
+use std::sync::Arc;
+
+use super::model::{Description, NodeModel};
 use crate::params::{self, judge_request, lookup, Params, Settings, Value};
 
 /// ParameterType codes (rcl_interfaces/msg/ParameterType).
@@ -118,12 +120,17 @@ pub struct Accepted {
 #[derive(Debug)]
 pub struct ParamGate {
     current: Params,
+    /// The URDF of the last accepted set, for the next set with the same leg.
+    description: Option<Arc<Description>>,
 }
 
 impl ParamGate {
     /// A gate over the parameter map `current`.
     pub fn new(current: Params) -> Self {
-        Self { current }
+        Self {
+            current,
+            description: None,
+        }
     }
 
     /// The parameter map in effect.
@@ -250,7 +257,9 @@ impl ParamGate {
         if next == self.current {
             return Ok(None);
         }
-        let model = NodeModel::new(&settings).map_err(|e| e.to_string())?;
+        let model =
+            NodeModel::build(&settings, self.description.as_ref()).map_err(|e| e.to_string())?;
+        self.description = Some(Arc::clone(&model.description));
         let changed = typed
             .into_iter()
             .filter(|(n, v)| self.current.get(n) != Some(v))
@@ -422,6 +431,34 @@ mod tests {
         let (r, a) = g.set_atomically(vec![p("max_foot_step", d(0.011))]);
         assert!(r.successful && a.is_none());
         assert_eq!(builds(), before);
+    }
+
+    #[test]
+    fn a_set_that_leaves_the_leg_as_it_is_shares_its_urdf() {
+        let mut g = gate();
+        let mut last = None;
+        for (name, value, same_leg) in [
+            ("patient.femur_length", d(0.46), false),
+            ("max_foot_step", d(0.011), true),
+            (
+                "calibration.femur.condyle_center",
+                ParameterValue::DoubleArray(vec![0.0, 0.0, -0.46]),
+                true,
+            ),
+            ("joint_limits.knee_flexion.upper", d(2.0), false),
+            ("patient.side", ParameterValue::String("left".into()), false),
+        ] {
+            let (r, a) = g.set_atomically(vec![p(name, value)]);
+            assert!(r.successful, "{name}: {r:?}");
+            let model = a.unwrap().model;
+            if let Some(prev) = &last {
+                assert_eq!(Arc::ptr_eq(prev, &model.description), same_leg, "{name}");
+            }
+            // Shared or not, it is the URDF of the leg the settings describe.
+            let fresh = NodeModel::new(&Settings::from_params(g.current()).unwrap()).unwrap();
+            assert_eq!(*fresh.description, *model.description, "{name}");
+            last = Some(model.description);
+        }
     }
 
     #[test]
