@@ -4,6 +4,7 @@
 
 pub mod angles;
 mod landmarks;
+pub mod markers;
 pub mod pairing;
 pub mod pipeline;
 mod plausibility;
@@ -12,6 +13,7 @@ mod sampler;
 pub mod uncertainty;
 
 pub use landmarks::CtLandmarks;
+pub use markers::{MarkerBody, MarkerError};
 pub use pairing::{Body, Paired, Pairer, SkipReason};
 pub use pipeline::{Measurement, Measurer, MeasurerError};
 pub use plausibility::{
