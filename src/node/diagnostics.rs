@@ -1,6 +1,7 @@
 //! The node's `/diagnostics` content, without ROS: one status for the command path and
 //! one for tracking, with the same keys in both (`accepted`, `rejected`, `stale`,
-//! `last_rejection`, `not_sent`) so a monitor can read either the same way.
+//! `last_rejection`, `not_sent`) so a monitor can read either the same way; one for the
+//! live calibration; and the ERROR a node sends when its DDS threads are lost.
 
 use std::time::{Duration, Instant};
 
