@@ -267,3 +267,143 @@ fn coupled_model_foot_error_vanishes_when_sliding_follows_the_curve() {
         }
     }
 }
+
+/// The least-squares rigid fit (Kabsch, by SVD) of markers `body` (body frame) to `seen`
+/// ones (tracking frame), as a pose.
+fn kabsch(body: &[Vector3<f64>], seen: &[Vector3<f64>]) -> RigidPose {
+    let n = body.len() as f64;
+    let cb = body.iter().sum::<Vector3<f64>>() / n;
+    let cs = seen.iter().sum::<Vector3<f64>>() / n;
+    let h: Matrix3<f64> = body
+        .iter()
+        .zip(seen)
+        .map(|(b, s)| (b - cb) * (s - cs).transpose())
+        .sum();
+    let svd = h.svd(true, true);
+    let (u, v) = (svd.u.unwrap(), svd.v_t.unwrap().transpose());
+    let flip = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, (v * u.transpose()).determinant()));
+    let r = v * flip * u.transpose();
+    pose(r, cs - r * cb)
+}
+
+/// One standard normal per axis (Box–Muller).
+fn normal3(rng: &mut StdRng) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| {
+        let (a, b): (f64, f64) = (rng.gen(), rng.gen());
+        (-2.0 * (1.0 - a).ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    })
+}
+
+/// The first-order covariance of the coupled foot error against a Monte-Carlo of the whole
+/// measurement: noisy markers fitted by Kabsch for each body, noisy CT points and axes, a
+/// noisy hip center and knee curves, each trial measured from scratch.
+#[test]
+fn the_foot_error_covariance_agrees_with_a_monte_carlo_of_the_measurement() {
+    use leg_dh::measure::{InputNoise, MarkerBody};
+    let tools = [
+        [
+            [0.0, 0.0, 0.0],
+            [0.06, 0.0, 0.01],
+            [0.0, 0.09, -0.005],
+            [-0.03, 0.02, 0.07],
+        ],
+        [
+            [0.0, 0.0, 0.0],
+            [0.05, 0.01, 0.0],
+            [0.01, 0.07, 0.01],
+            [-0.02, 0.03, 0.06],
+        ],
+        [
+            [0.0, 0.0, 0.0],
+            [0.05, 0.0, -0.01],
+            [0.0, 0.06, 0.0],
+            [-0.03, -0.01, 0.05],
+        ],
+    ]
+    .map(|t| t.map(Vector3::from));
+    let noise = InputNoise {
+        bodies: tools.map(|t| MarkerBody::new(&t).expect("a tool")),
+        marker_sigma: 2e-4,
+        landmark_sigma: 5e-4,
+        axis_sigma: 1f64.to_radians(),
+        hip_center_sigma: Vector3::new(1e-3, 0.5e-3, 1.5e-3),
+        curve_sigma: [5e-4, 3e-4, 2e-4],
+    };
+    let mut rng = StdRng::seed_from_u64(40);
+    let d = f64::to_radians;
+    for (name, hip, knee) in [
+        ("flexed", d(35.0), d(70.0)),
+        ("near straight", d(3.0), d(2.0)),
+    ] {
+        let mut truth = Anatomical::STRAIGHT;
+        truth.set(Joint::HipFlexion, hip);
+        truth.set(Joint::HipAdduction, d(5.0));
+        truth.set(Joint::KneeFlexion, knee);
+        truth.set(Joint::KneeRotation, d(-8.0));
+        let b = build(&truth, Side::Right, &mut rng);
+        let poses = [&b.pelvis, &b.femur, &b.tibia];
+        let predicted = b
+            .config
+            .measurer()
+            .unwrap()
+            .foot_error_covariance(poses, &noise)
+            .unwrap();
+        let trials = 20_000;
+        let mut errors = Vec::with_capacity(trials);
+        for _ in 0..trials {
+            let fitted: Vec<RigidPose> = poses
+                .iter()
+                .zip(&tools)
+                .map(|(p, tool)| {
+                    let seen: Vec<_> = tool
+                        .iter()
+                        .map(|m| p.point(m) + normal3(&mut rng) * noise.marker_sigma)
+                        .collect();
+                    kabsch(tool, &seen)
+                })
+                .collect();
+            let mut c = b.config.clone();
+            let l = &mut c.calibration;
+            let hip_extra = normal3(&mut rng).component_mul(&noise.hip_center_sigma);
+            l.hip_center += normal3(&mut rng) * noise.landmark_sigma + hip_extra;
+            l.condyle_center += normal3(&mut rng) * noise.landmark_sigma;
+            l.tibia_top += normal3(&mut rng) * noise.landmark_sigma;
+            l.ankle_center += normal3(&mut rng) * noise.landmark_sigma;
+            // A small turn of each axis: ω × v with ω of σ per axis.
+            l.femur_ml_axis += (normal3(&mut rng) * noise.axis_sigma).cross(&l.femur_ml_axis);
+            l.tibia_ml_axis += (normal3(&mut rng) * noise.axis_sigma).cross(&l.tibia_ml_axis);
+            // Each curve shifted as a whole: at any flexion it moves by that much.
+            let shift = normal3(&mut rng);
+            let k = &mut c.coupling;
+            for (knots, i) in [
+                (&mut k.sliding_knots, 0),
+                (&mut k.medial_knots, 1),
+                (&mut k.gap_knots, 2),
+            ] {
+                knots
+                    .iter_mut()
+                    .for_each(|y| *y += shift[i] * noise.curve_sigma[i]);
+            }
+            let m = c
+                .measurer()
+                .unwrap()
+                .measure(&fitted[0], &fitted[1], &fitted[2])
+                .unwrap();
+            errors.push(m.foot_error_coupled);
+        }
+        let mean = errors.iter().sum::<Vector3<f64>>() / trials as f64;
+        let sampled = errors
+            .iter()
+            .map(|e| (e - mean) * (e - mean).transpose())
+            .sum::<Matrix3<f64>>()
+            / (trials - 1) as f64;
+        let rel = (sampled - predicted).norm() / predicted.norm();
+        assert!(
+            rel < 0.05,
+            "{name}: {:.1} % off\nsampled {sampled}\npredicted {predicted}",
+            rel * 100.0
+        );
+        // The error is millimetres, not microns: the sources are all there.
+        assert!(predicted.trace().sqrt() > 1e-3, "{name}: {predicted}");
+    }
+}

@@ -9,6 +9,7 @@ pub mod pairing;
 pub mod pipeline;
 mod plausibility;
 pub mod pose;
+pub mod propagation;
 mod sampler;
 pub mod uncertainty;
 
@@ -20,6 +21,7 @@ pub use plausibility::{
     Implausible, LengthMismatch, Plausibility, SegmentLengths, OUTSIDE_WORKSPACE,
 };
 pub use pose::RigidPose;
+pub use propagation::InputNoise;
 pub use sampler::{
     Outcome, Sample, Sampler, TrackedPose, CLOCK_STEP_CONFIRM, MAX_FRAME_ID_LEN, MAX_QUEUED_BYTES,
     MAX_QUEUED_POSES,

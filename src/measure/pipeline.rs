@@ -91,6 +91,20 @@ pub struct Measurer {
     bound: UncertaintyBound,
 }
 
+/// What the model makes of one sample's measured points (see [`Measurer::model_side`]).
+pub(super) struct ModelSide {
+    /// The measured rotations; the translations are zero.
+    pub angles: Anatomical,
+    /// The model's knee (W).
+    pub knee_model: Vector3<f64>,
+    /// The model's foot (W).
+    pub foot_model: Vector3<f64>,
+    /// The knee's prismatic axes z5, z7, z8 (W), as columns.
+    pub axes: Matrix3<f64>,
+    /// The coupled model's foot (W).
+    pub foot_coupled: Vector3<f64>,
+}
+
 impl Measurer {
     /// The pipeline of a new leg of `side` with the CT femur and tibia lengths (m); fails if
     /// the leg is invalid.
@@ -142,6 +156,67 @@ impl Measurer {
             Translation3::from(pelvis.point(&self.calibration.hip_center)),
             Rotation3::from_matrix_unchecked(pelvis.rotation * self.pelvis_body_from_w),
         )
+    }
+
+    /// The model's side of a sample from the measured points and directions in W: the six
+    /// rotations by the right leg's formulas from the segments' anatomical frames
+    /// (docs/model.md §6), the paper's model on them (knee translations zero), and the
+    /// coupled foot.
+    pub(super) fn model_side(
+        &self,
+        knee_w: &Vector3<f64>,
+        tibia_top_w: &Vector3<f64>,
+        foot_w: &Vector3<f64>,
+        femur_ml_w: &Vector3<f64>,
+        tibia_ml_w: &Vector3<f64>,
+    ) -> Result<ModelSide, MeasureError> {
+        // The angles, by the right leg's formulas, from the segments' anatomical frames in W
+        // (docs/model.md §6).
+        let right = |v: Vector3<f64>| self.leg.table().as_right(v);
+        let w_from_femur = segment_frame(
+            "femur",
+            &Vector3::zeros(),
+            &right(*knee_w),
+            &right(*femur_ml_w),
+        )?;
+        let w_from_tibia = segment_frame(
+            "tibia",
+            &right(*tibia_top_w),
+            &right(*foot_w),
+            &right(*tibia_ml_w),
+        )?;
+        let (hip_flexion, hip_adduction, hip_rotation) = xyz(&w_from_femur);
+        let (a, knee_varus, knee_rotation) = xyz(&(w_from_femur.transpose() * w_from_tibia));
+        let knee_flexion = -a;
+
+        let mut angles = Anatomical::STRAIGHT;
+        angles.set(Joint::HipFlexion, hip_flexion);
+        angles.set(Joint::HipAdduction, hip_adduction);
+        angles.set(Joint::HipRotation, hip_rotation);
+        angles.set(Joint::KneeFlexion, knee_flexion);
+        angles.set(Joint::KneeVarus, knee_varus);
+        angles.set(Joint::KneeRotation, knee_rotation);
+
+        // The paper's model: knee translations zero.
+        let frames = self.leg.frames(&self.leg.to_dh(&angles));
+        let knee_model = frames.knee();
+        let foot_model = frames.foot().translation.vector;
+
+        let axis = |i: usize| frames.frames[i].rotation.matrix().column(2).into_owned();
+        let axes = Matrix3::from_columns(&[axis(5), axis(7), axis(8)]);
+        // The coupled model differs only in q6, q8 and q9, prismatic joints along z5, z7
+        // and z8 that turn nothing: every later frame, the foot included, moves by
+        // s·z5 + m·z7 + g·z8. No second FK.
+        let [s, m, g] = self.coupling.eval(knee_flexion);
+        let foot_coupled = foot_model + axes * Vector3::new(s, m, g);
+
+        Ok(ModelSide {
+            angles,
+            knee_model,
+            foot_model,
+            axes,
+            foot_coupled,
+        })
     }
 
     /// The CT calibration in use.
@@ -269,52 +344,20 @@ impl Measurer {
         let femur_ml_w = w_from_tracking.rotation * femur.direction(&c.femur_ml_axis);
         let tibia_ml_w = w_from_tracking.rotation * tibia.direction(&c.tibia_ml_axis);
 
-        // The angles, by the right leg's formulas, from the segments' anatomical frames in W
-        // (docs/model.md §6).
-        let right = |v: Vector3<f64>| self.leg.table().as_right(v);
-        let w_from_femur = segment_frame(
-            "femur",
-            &Vector3::zeros(),
-            &right(knee_w),
-            &right(femur_ml_w),
-        )?;
-        let w_from_tibia = segment_frame(
-            "tibia",
-            &right(tibia_top_w),
-            &right(foot_w),
-            &right(tibia_ml_w),
-        )?;
-        let (hip_flexion, hip_adduction, hip_rotation) = xyz(&w_from_femur);
-        let (a, knee_varus, knee_rotation) = xyz(&(w_from_femur.transpose() * w_from_tibia));
-        let knee_flexion = -a;
-
-        let mut angles = Anatomical::STRAIGHT;
-        angles.set(Joint::HipFlexion, hip_flexion);
-        angles.set(Joint::HipAdduction, hip_adduction);
-        angles.set(Joint::HipRotation, hip_rotation);
-        angles.set(Joint::KneeFlexion, knee_flexion);
-        angles.set(Joint::KneeVarus, knee_varus);
-        angles.set(Joint::KneeRotation, knee_rotation);
-
-        // The paper's model: knee translations zero.
-        let frames = self.leg.frames(&self.leg.to_dh(&angles));
-        let knee_model = frames.knee();
-        let foot_model = frames.foot().translation.vector;
+        let ModelSide {
+            mut angles,
+            knee_model,
+            foot_model,
+            axes,
+            foot_coupled,
+        } = self.model_side(&knee_w, &tibia_top_w, &foot_w, &femur_ml_w, &tibia_ml_w)?;
 
         // Measured knee translations in the model's own prismatic axes: sliding along z5,
         // medial along z7, gap along z8. They are orthonormal, so the solve is a transpose.
-        let axis = |i: usize| frames.frames[i].rotation.matrix().column(2).into_owned();
-        let axes = Matrix3::from_columns(&[axis(5), axis(7), axis(8)]);
         let t = axes.transpose() * (tibia_top_w - knee_w);
         angles.set(Joint::KneeSliding, t.x);
         angles.set(Joint::KneeMedial, t.y);
         angles.set(Joint::KneeGap, t.z);
-
-        // The coupled model differs only in q6, q8 and q9, prismatic joints along z5, z7
-        // and z8 that turn nothing: every later frame, the foot included, moves by
-        // s·z5 + m·z7 + g·z8. No second FK.
-        let [s, m, g] = self.coupling.eval(knee_flexion);
-        let foot_coupled = foot_model + axes * Vector3::new(s, m, g);
 
         let mut out_of_limits = [false; JOINT_COUNT];
         for joint in Joint::ALL {
