@@ -1,5 +1,5 @@
-//! Measurement + model + error per tracking sample, and the replay loop (pairing
-//! included) over a session's worth of poses. Figures in BENCHMARKS.md.
+//! Measurement + model + error per tracking sample, the covariance of its coupled foot
+//! error, and the replay loop (pairing included) over a session's worth of poses. Figures in BENCHMARKS.md.
 //!
 //! Run: `cargo bench --bench measure`
 
@@ -7,7 +7,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use leg_dh::bag::TimedPose;
-use leg_dh::measure::RigidPose;
+use leg_dh::measure::{InputNoise, MarkerBody, RigidPose};
 use leg_dh::params::LegConfig;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
@@ -52,6 +52,33 @@ fn measure(c: &mut Criterion) {
     });
     g.bench_function("measure_only", |b| {
         b.iter(|| measurer.measure(black_box(&pelvis), black_box(&femur), black_box(&tibia)))
+    });
+    // Beside it, in the same run: the first-order covariance of the same sample's coupled
+    // foot error (four-marker tools, sub-millimetre noise).
+    let tool = [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.06, 0.0, 0.01),
+        Vector3::new(0.0, 0.09, -0.005),
+        Vector3::new(-0.03, 0.02, 0.07),
+    ];
+    let body = MarkerBody::new(&tool).expect("a tool");
+    let noise = InputNoise {
+        bodies: [body.clone(), body.clone(), body],
+        marker_sigma: 1e-4,
+        landmark_sigma: 5e-4,
+        axis_sigma: 0.01,
+        hip_center_sigma: Vector3::repeat(1e-3),
+        curve_sigma: [5e-4; 3],
+    };
+    g.bench_function("foot_error_covariance", |b| {
+        b.iter(|| {
+            measurer
+                .foot_error_covariance(
+                    [black_box(&pelvis), black_box(&femur), black_box(&tibia)],
+                    &noise,
+                )
+                .expect("a flexed knee")
+        })
     });
     g.finish();
 

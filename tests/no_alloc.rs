@@ -104,3 +104,39 @@ fn the_command_gate_does_not_allocate() {
     );
     assert_eq!(after - before, 0, "allocations during 2,000 command checks");
 }
+
+#[test]
+fn the_foot_error_covariance_does_not_allocate() {
+    use leg_dh::measure::{InputNoise, MarkerBody, RigidPose};
+    let m = leg_dh::params::LegConfig::builtin().measurer().unwrap();
+    let tool = [
+        nalgebra::Vector3::new(0.0, 0.0, 0.0),
+        nalgebra::Vector3::new(0.06, 0.0, 0.01),
+        nalgebra::Vector3::new(0.0, 0.09, -0.005),
+    ];
+    let body = MarkerBody::new(&tool).unwrap();
+    let noise = InputNoise {
+        bodies: [body.clone(), body.clone(), body],
+        marker_sigma: 1e-4,
+        landmark_sigma: 5e-4,
+        axis_sigma: 0.01,
+        hip_center_sigma: nalgebra::Vector3::repeat(1e-3),
+        curve_sigma: [5e-4; 3],
+    };
+    // The default calibration's bodies at a knee flexed by a quarter turn.
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let pelvis = RigidPose::from_parts("pelvis", [0.0; 3], [0.0, 0.0, 0.0, 1.0]).unwrap();
+    let femur = RigidPose::from_parts("femur", [0.0; 3], [0.0, 0.0, 0.0, 1.0]).unwrap();
+    let tibia = RigidPose::from_parts("tibia", [0.0, 0.0, -0.453], [-q, 0.0, 0.0, q]).unwrap();
+    let before = allocations();
+    let mut sink = 0.0;
+    for _ in 0..1000 {
+        sink += m
+            .foot_error_covariance([&pelvis, &femur, &tibia], &noise)
+            .unwrap()
+            .trace();
+    }
+    let after = allocations();
+    assert!(sink.is_finite() && sink > 0.0);
+    assert_eq!(after - before, 0, "allocations during 1,000 covariances");
+}
