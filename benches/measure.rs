@@ -80,6 +80,12 @@ fn measure(c: &mut Criterion) {
                 .expect("a flexed knee")
         })
     });
+    let cov = measurer
+        .foot_error_covariance([&pelvis, &femur, &tibia], &noise)
+        .expect("a flexed knee");
+    g.bench_function("radius_99", |b| {
+        b.iter(|| leg_dh::measure::radius::radius(black_box(&cov), 0.99))
+    });
     g.finish();
 
     // A full default session: 25,776 samples of three bodies, paired and measured.

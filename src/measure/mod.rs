@@ -10,6 +10,7 @@ pub mod pipeline;
 mod plausibility;
 pub mod pose;
 pub mod propagation;
+pub mod radius;
 mod sampler;
 pub mod uncertainty;
 
