@@ -407,3 +407,53 @@ fn the_foot_error_covariance_agrees_with_a_monte_carlo_of_the_measurement() {
         assert!(predicted.trace().sqrt() > 1e-3, "{name}: {predicted}");
     }
 }
+
+/// A body's pose noise from its markers (`MarkerBody`) against a Monte-Carlo of Kabsch fits
+/// of noisy markers: a target far from them (the foot from a tibia tool), one near them,
+/// and the rotation.
+#[test]
+fn a_monte_carlo_of_kabsch_fits_agrees_with_the_pose_noise_of_the_markers() {
+    use leg_dh::measure::MarkerBody;
+    let markers = [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.05, 0.0, 0.01),
+        Vector3::new(0.0, 0.08, -0.005),
+        Vector3::new(-0.03, 0.02, 0.06),
+    ];
+    let body = MarkerBody::new(&markers).unwrap();
+    let sigma = 2e-4;
+    let rot = UnitQuaternion::from_euler_angles(0.3, -0.5, 1.1).to_rotation_matrix();
+    let t = Vector3::new(0.5, -0.2, 1.4);
+    let mut rng = StdRng::seed_from_u64(20);
+    for r in [
+        Vector3::new(0.02, 0.03, -0.37),
+        Vector3::new(0.01, 0.02, 0.01),
+    ] {
+        let truth = rot * r + t;
+        let trials = 20_000;
+        let (mut sum, mut turn) = (Matrix3::zeros(), Matrix3::zeros());
+        for _ in 0..trials {
+            let seen: Vec<_> = markers
+                .iter()
+                .map(|p| rot * p + t + normal3(&mut rng) * sigma)
+                .collect();
+            let fit = kabsch(&markers, &seen);
+            let e = fit.point(&r) - truth;
+            sum += e * e.transpose();
+            // The rotation error as a small angle in the body frame.
+            let a = Rotation3::from_matrix_unchecked(rot.matrix().transpose() * fit.rotation)
+                .scaled_axis();
+            turn += a * a.transpose();
+        }
+        let sampled = sum / trials as f64;
+        let predicted = rot.matrix() * body.point_covariance(&r, sigma) * rot.matrix().transpose();
+        let rel = (sampled - predicted).norm() / predicted.norm();
+        assert!(
+            rel < 0.05,
+            "target {r:?}: {rel:.3} off\n{sampled}\n{predicted}"
+        );
+        let want = body.rotation_covariance(sigma);
+        let rot_rel = (turn / trials as f64 - want).norm() / want.norm();
+        assert!(rot_rel < 0.05, "rotation: {rot_rel:.3} off");
+    }
+}

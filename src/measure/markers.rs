@@ -123,9 +123,6 @@ impl MarkerBody {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Rotation3, UnitQuaternion};
-    use rand::rngs::StdRng;
-    use rand::{Rng, SeedableRng};
 
     /// A generic 4-marker tool: markers 5–8 cm from its origin, not coplanar.
     fn tool() -> Vec<Vector3<f64>> {
@@ -173,77 +170,6 @@ mod tests {
         // At the centroid only the mean marker error is left: 3σ²/N.
         let at_c = body.point_covariance(&body.centroid(), sigma).trace();
         assert!((at_c - 3.0 * sigma * sigma / 4.0).abs() < 1e-20);
-    }
-
-    /// The least-squares rigid fit of `body` markers to `seen` ones (Kabsch, by SVD):
-    /// rotation and translation, body → tracking frame.
-    fn kabsch(body: &[Vector3<f64>], seen: &[Vector3<f64>]) -> (Matrix3<f64>, Vector3<f64>) {
-        let n = body.len() as f64;
-        let cb = body.iter().sum::<Vector3<f64>>() / n;
-        let cs = seen.iter().sum::<Vector3<f64>>() / n;
-        let h: Matrix3<f64> = body
-            .iter()
-            .zip(seen)
-            .map(|(b, s)| (b - cb) * (s - cs).transpose())
-            .sum();
-        let svd = h.svd(true, true);
-        let (u, v_t) = (svd.u.unwrap(), svd.v_t.unwrap());
-        let v = v_t.transpose();
-        let flip =
-            Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, (v * u.transpose()).determinant()));
-        let r = v * flip * u.transpose();
-        (r, cs - r * cb)
-    }
-
-    #[test]
-    fn a_monte_carlo_of_kabsch_fits_of_noisy_markers_agrees_within_5_percent() {
-        let markers = tool();
-        let body = MarkerBody::new(&markers).unwrap();
-        let sigma = 2e-4;
-        let pose = UnitQuaternion::from_euler_angles(0.3, -0.5, 1.1).to_rotation_matrix();
-        let t = Vector3::new(0.5, -0.2, 1.4);
-        // A target far from the markers (the foot from a tibia tool) and one near them.
-        let mut rng = StdRng::seed_from_u64(20);
-        for r in [
-            Vector3::new(0.02, 0.03, -0.37),
-            Vector3::new(0.01, 0.02, 0.01),
-        ] {
-            let truth = pose * r + t;
-            let trials = 20_000;
-            let mut sum = Matrix3::zeros();
-            let mut rot = Matrix3::zeros();
-            for _ in 0..trials {
-                let seen: Vec<Vector3<f64>> = markers
-                    .iter()
-                    .map(|p| {
-                        let noise = Vector3::from_fn(|_, _| {
-                            // Box–Muller: one standard normal per axis.
-                            let (a, b): (f64, f64) = (rng.gen(), rng.gen());
-                            (-2.0 * (1.0 - a).ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-                        });
-                        pose * p + t + noise * sigma
-                    })
-                    .collect();
-                let (r_fit, t_fit) = kabsch(&markers, &seen);
-                let e = r_fit * r + t_fit - truth;
-                sum += e * e.transpose();
-                // The rotation error as a small angle in the body frame.
-                let err = Rotation3::from_matrix_unchecked(pose.matrix().transpose() * r_fit);
-                let a = err.scaled_axis();
-                rot += a * a.transpose();
-            }
-            let sampled = sum / trials as f64;
-            let predicted =
-                pose.matrix() * body.point_covariance(&r, sigma) * pose.matrix().transpose();
-            let rel = (sampled - predicted).norm() / predicted.norm();
-            assert!(
-                rel < 0.05,
-                "target {r:?}: {rel:.3} off\n{sampled}\n{predicted}"
-            );
-            let rot_rel = (rot / trials as f64 - body.rotation_covariance(sigma)).norm()
-                / body.rotation_covariance(sigma).norm();
-            assert!(rot_rel < 0.05, "rotation: {rot_rel:.3} off");
-        }
     }
 
     #[test]
