@@ -6,6 +6,7 @@
 use std::pin::Pin;
 use std::time::{Duration, Instant};
 
+use ros2_client::parameters::raw as rcl_raw;
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::ros2::ReadError;
 use ros2_client::{rosout, Node, RmwRequestId};
@@ -356,6 +357,14 @@ impl Io {
         Ok(())
     }
 
+    /// A refused parameter, logged (throttled) with its reason.
+    fn warn_refused(&mut self, result: &rcl_raw::SetParametersResult) {
+        if !result.successful {
+            let line = format!("parameter set refused: {}", result.reason);
+            self.warn("parameter set refused", &line);
+        }
+    }
+
     /// A parameter service request, answered; an accepted set is applied.
     pub async fn on_parameter_request(&mut self, services: &Services, request: ParamRequest) {
         let g = &mut self.gate;
@@ -397,9 +406,8 @@ impl Io {
             }
             ParamRequest::Set(id, req) => {
                 let (results, accepted) = g.set(req.parameter);
-                for r in results.iter().filter(|r| !r.successful) {
-                    let line = format!("parameter set refused: {}", r.reason);
-                    self.warn("parameter set refused", &line);
+                for r in &results {
+                    self.warn_refused(r);
                 }
                 let r = rcl::SetParametersResponse { results };
                 logged_response(
@@ -410,10 +418,7 @@ impl Io {
             }
             ParamRequest::Atomic(id, req) => {
                 let (result, accepted) = g.set_atomically(req.parameter);
-                if !result.successful {
-                    let line = format!("parameter set refused: {}", result.reason);
-                    self.warn("parameter set refused", &line);
-                }
+                self.warn_refused(&result);
                 let r = rcl::SetParametersAtomicallyResponse { result };
                 let sent = services.atomic.async_send_response(id, r).await;
                 logged_response("set_parameters_atomically", sent);
